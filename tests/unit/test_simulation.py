@@ -281,10 +281,39 @@ def test_shard_candidates_takes_candidate_mod_n():
         shard_candidates(df, 3, 3)
 
 
+def test_held_grasp_at_rest_ends_the_hold_early_with_the_same_outcome(box, jaw):
+    """A firm grasp comes to rest in the palm frame: early exit stops the 3 s hold after
+    about hold_settled_seconds, and the full hold agrees that it is stable."""
+    rows, steps = {}, {}
+    for ee in (True, False):
+        pr = Protocol.from_dict({**FAST, "hold_seconds": 3.0, "early_exit": ee})
+        with World(box, jaw, pr, ["light"]) as w:
+            rows[ee] = execute(w, trial(box, **CENTRED), 0.06)
+    assert rows[True]["outcome"] == rows[False]["outcome"] == "stable"
+    hold_steps = pr.steps(3.0)
+    saved = rows[False]["steps"] - rows[True]["steps"]
+    # at least the 3 s hold minus the settle window and a second of coming to rest
+    assert saved >= hold_steps - pr.steps(pr.hold_settled_seconds + 1.0), (saved, hold_steps)
+    assert rows[True]["object_rise"] == pytest.approx(rows[False]["object_rise"], abs=5e-4)
+
+
+def test_settle_window_longer_than_the_hold_never_exits_early(box, jaw):
+    """The rest window must fit in the hold: with a longer one the hold runs to its end."""
+    pr = Protocol.from_dict({**FAST, "early_exit": True, "hold_settled_seconds": 2 * FAST["hold_seconds"]})
+    pr_off = Protocol.from_dict({**FAST, "early_exit": False})
+    with World(box, jaw, pr, ["light"]) as w:
+        on = execute(w, trial(box, **CENTRED), 0.06)
+    with World(box, jaw, pr_off, ["light"]) as w:
+        off = execute(w, trial(box, **CENTRED), 0.06)
+    assert on["outcome"] == off["outcome"] == "stable"
+    assert on["steps"] == off["steps"]
+
+
 def test_protocol_reads_config_units_and_rejects_unknown_keys():
-    pr = Protocol.from_dict({"rest_tilt_deg": 10, "hold_inside_mm": 2, "early_exit": False})
+    pr = Protocol.from_dict({"rest_tilt_deg": 10, "hold_inside_mm": 2, "hold_settled_mm": 0.3, "early_exit": False})
     assert pr.rest_tilt == pytest.approx(np.radians(10))
     assert pr.hold_inside_m == pytest.approx(0.002)
+    assert pr.hold_settled_m == pytest.approx(0.0003)
     assert Protocol.from_dict(pr.to_config()) == pr
     assert pr.lift_height_for(0.1) == 0.15 and pr.lift_height_for(0.3) == 0.25
     with pytest.raises(InputError, match="protocol.rest_tilt"):

@@ -193,6 +193,9 @@ properties:
           hold_seconds: {type: number, minimum: 0, default: 3.0, description: "Hold after the lift, s (paper 3 s)."}
           grip_scale: {type: number, exclusiveMinimum: 0, default: 1.0, description: "Multiplies the real hands' force/torque caps; never tuned to a label mix."}
           early_exit: {type: boolean, default: true, description: "Stop a trial once its outcome is settled."}
+          hold_settled_seconds: {type: number, minimum: 0, default: 0.5, description: "Early exit in the hold: the grasp at rest in the palm frame this long, s."}
+          hold_settled_mm: {type: number, minimum: 0, default: 0.5, description: "Rest tolerance of the object's position in the palm frame (and of prismatic joints), mm."}
+          hold_settled_deg: {type: number, minimum: 0, default: 0.5, description: "Rest tolerance of the object's orientation in the palm frame and of revolute joints, deg."}
       perturbations:
         type: object
         default: {}

@@ -250,13 +250,51 @@ class _Run:
         # the hand is still: nothing to command, so the object is checked every other tick
         every = 2 * pr.control_every
         n = pr.steps(pr.hold_seconds)
+        window = max(1, math.ceil(pr.steps(pr.hold_settled_seconds) / every))
+        recent: list = []  # (object pose in the palm frame, joint values) of the last checks
+        joint_tol = np.where(self.w.prismatic, pr.hold_settled_m, pr.hold_settled)
         done = 0
         while done < n:
             k = min(every, n - done)
             self.w.step(k)
             done += k
-            self._watch_grip("dropped_during_hold", k * pr.dt)
+            contacts = self._watch_grip("dropped_during_hold", k * pr.dt)
+            if pr.early_exit and contacts[0] > 0:
+                recent.append(self._in_palm())
+                if len(recent) > window:
+                    del recent[0]
+                    if self._still(recent, joint_tol) and self._lifted(contacts):
+                        break  # settled: held still for hold_settled_seconds, nothing left to change it
+            else:
+                recent.clear()
         self.completed = True
+
+    def _in_palm(self) -> tuple:
+        """The object's pose in the palm frame and the joint values, for the settled-hold test."""
+        w = self.w
+        pos, orn = p.getBasePositionAndOrientation(w.body, physicsClientId=w.client)
+        inv = p.invertTransform(*w.palm_pose())
+        rel_pos, rel_orn = p.multiplyTransforms(*inv, pos, orn)
+        return np.array(rel_pos), np.array(rel_orn), w.joint_states()[0]
+
+    def _still(self, recent: list, joint_tol: np.ndarray) -> bool:
+        """Every sample in the window within the settle tolerances of the newest one.
+
+        The whole window is compared, not only its ends, so an oscillation that happens
+        to come back is not taken for rest. With the palm still, gravity fixed and the
+        grip at its caps, a grasp at rest in the hand stays at rest: the rest of the hold
+        cannot change the outcome (the benchmark checks this against the full hold).
+        """
+        pos, orn, q = recent[-1]
+        pr = self.pr
+        for pos_i, orn_i, q_i in recent[:-1]:
+            if np.linalg.norm(pos_i - pos) > pr.hold_settled_m:
+                return False
+            if 2.0 * math.acos(min(1.0, abs(float(orn_i @ orn)))) > pr.hold_settled:
+                return False
+            if np.any(np.abs(q_i - q) > joint_tol):
+                return False
+        return True
 
     def _lifted(self, contacts) -> bool:
         n_hand, table, _ = contacts

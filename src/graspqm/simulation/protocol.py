@@ -78,16 +78,20 @@ class Protocol:
     table_friction: float = 0.5         # object-table friction coefficient
     lost_seconds: float = 0.1           # s without hand contact after which the object is out of the hand
     early_exit: bool = True             # stop a trial as soon as its outcome is settled
+    hold_settled_seconds: float = 0.5   # early exit in the hold: the object still in the palm frame this long ...
+    hold_settled_m: float = 0.0005      # ... within this (m, config: hold_settled_mm) ...
+    hold_settled: float = 0.5 * DEG     # ... and this (rad; config: hold_settled_deg), the joints within it too
     max_speed: float = 20.0             # m/s: faster = unstable_simulation (runaway)
     max_spin: float = 500.0             # rad/s
     max_penetration: float = 0.01       # m: deeper contact = unstable_simulation
     workspace_radius: float = 1.0       # m from the object's rest position
 
-    _DEG_KEYS = ("rest_tilt", "approach_rot_tol", "hold_inside")
+    _DEG_KEYS = ("rest_tilt", "approach_rot_tol", "hold_inside", "hold_settled")
+    _MM_KEYS = ("hold_inside_m", "hold_settled_m")
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any] | None, source: str | None = None) -> "Protocol":
-        """Protocol from a config mapping; ``*_deg`` keys for angles, ``hold_inside_mm`` for metres.
+        """Protocol from a config mapping; ``*_deg`` keys for angles, ``*_mm`` keys for short lengths.
 
         Raises
         ------
@@ -121,13 +125,13 @@ class Protocol:
 
     @classmethod
     def config_keys(cls) -> dict[str, tuple[str, float]]:
-        """Config key -> (field, factor to SI): angles as ``*_deg``, ``hold_inside_m`` as ``hold_inside_mm``."""
+        """Config key -> (field, factor to SI): angles as ``*_deg``, lengths in :attr:`_MM_KEYS` as ``*_mm``."""
         out = {}
         for f in fields(cls):
             if f.name in cls._DEG_KEYS:
                 out[f"{f.name}_deg"] = (f.name, DEG)
-            elif f.name == "hold_inside_m":
-                out["hold_inside_mm"] = (f.name, 1e-3)
+            elif f.name in cls._MM_KEYS:
+                out[f"{f.name}m"] = (f.name, 1e-3)
             else:
                 out[f.name] = (f.name, 1.0)
         return out
