@@ -320,11 +320,11 @@ class CandidateSampler:
         from .closing import GUARD
 
         tol = self.params.touch_tol
-        for ln in self.links:
-            self.geometry[ln].set_transform(frames[ln][b])
         Rt = R.T
         base = -Rt @ x0
         t, saved = 0.0, None
+        for ln in self.links:
+            self.geometry[ln].set_transform(frames[ln][b])
         links = list(self.geometry.values())
         for _ in range(100):
             self.collider.set_pose(_pose(Rt, base - t * self.axis))
@@ -403,6 +403,15 @@ class CandidateSampler:
             idx, x_grasp, T_op = idx[reachable], x_grasp[reachable], T_op[reachable]
             if idx.size == 0:
                 return [], outcome
+        # Closing cannot make contacts with links that cannot reach the object: with fewer
+        # than two such links the candidate is rejected before closing (exact, see
+        # ClosingStrategy.reachable; it only saves the closing of hopeless candidates).
+        fo = {ln: frames[ln][idx] for ln in self.links}
+        few0 = self.reachable_contacts(T_op, q_open[idx], fo) < 2
+        outcome[idx[few0]] = "too_few_contacts"
+        idx, x_grasp, T_op = idx[~few0], x_grasp[~few0], T_op[~few0]
+        if idx.size == 0:
+            return [], outcome
         res = self.grasp(T_op, q_open[idx])
         q_final, contacts = res.q_final, res.contacts
         n_c = np.array([len(c[2]) for c in contacts])
@@ -439,6 +448,29 @@ class CandidateSampler:
             })
             rows.append(row)
         return rows, outcome
+
+    def reachable_contacts(self, T_op: np.ndarray, q_open: np.ndarray, frames_open: dict) -> np.ndarray:
+        """How many contact links could touch the object at the end of closing: (k,) int.
+
+        Finger links whose closing sweep reaches the object, plus the other contact links
+        (the palm) already within the contact tolerance: they do not move while closing.
+        An upper bound of the contact count (one contact per link after merging).
+        """
+        p = self.params
+        tol = max(p.contact_tol, p.touch_tol) + 1e-6
+        T_po = _inverse(np.asarray(T_op, dtype=float).reshape(-1, 4, 4))
+        order = self.strategy.link_order
+        fingers = self.strategy.reachable(q_open, T_po, self.collider, tol)[
+            :, [j for j, ln in enumerate(order) if ln in self.contact_links]]
+        count = fingers.sum(axis=1)
+        static = [ln for ln in self.contact_links if ln not in order]
+        for r in range(len(T_po)):
+            self.collider.set_pose(T_po[r])
+            for ln in static:
+                geo = self.geometry[ln]
+                geo.set_transform(frames_open[ln][r])
+                count[r] += self.collider.min_distance([geo]) <= tol
+        return count
 
     def grasp(self, T_op: np.ndarray, q_open: np.ndarray) -> "GraspResult":
         """Close the hand at given palm poses and read the contacts (no approach, no sampling).

@@ -24,15 +24,24 @@ radius), advancing by d / L cannot reach the object. A few such steps bring each
 within ``tol`` (0.5 mm by default), which counts as touching. Joint limits cap a step.
 The hand never penetrates the object, and a finger never tunnels through a thin wall.
 Finger-finger collisions are not checked (the object is what stops a finger).
+
+Before closing, :meth:`ClosingStrategy.reachable` says which finger links could touch
+the object at all: every joint moves monotonically from its open value toward one
+limit, so a link's whole closing sweep lies in the convex hull of the link sampled
+over that box of joint values (plus a small bound for the arcs between samples). A
+link whose sweep hull stays clear of the object cannot touch it, whatever the
+strategy; a candidate that cannot reach two contacts needs no closing.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import fcl
 import numpy as np
+from scipy.spatial import ConvexHull, QhullError
 
-from .collision import LinkGeometry, ObjectCollider
+from .collision import LinkGeometry, ObjectCollider, _bvh
 from .kinematics import fk
 
 #: Links within this distance (m) of the object count as touching and stop closing.
@@ -83,6 +92,24 @@ class Chain:
     prismatic: np.ndarray | None = None
 
 
+#: Joint-value spacing of the sweep samples: 10 deg (revolute), 5 mm (prismatic).
+SWEEP_STEP = (np.radians(10.0), 5e-3)
+
+
+@dataclass
+class Sweep:
+    """Where one link can be while its finger closes from one open configuration (palm frame).
+
+    ``objects``: an fcl BVH of the hull's surface (the :class:`LinkGeometry` interface of
+    the collider's queries); ``equations`` (f, 4) its facets (inside: n.x + b <= 0);
+    ``margin`` (m) bounds how far the true sweep bulges beyond the sampled hull.
+    """
+
+    objects: list
+    equations: np.ndarray
+    margin: float
+
+
 @dataclass
 class ClosingResult:
     """``q`` (g, n_q) joint values after closing; ``iterations`` (g,) advancement rounds used;
@@ -126,6 +153,103 @@ class ClosingStrategy:
         self.max_iter = int(max_iter)
         self.chains = [self._chain(f) for f in hand.fingers.values()]
         self.link_order = [ln for ch in self.chains for ln in ch.links]
+        self._sweeps: dict[bytes, dict[str, Sweep]] = {}
+
+    # --- what the closing can reach ------------------------------------------------
+    def sweeps(self, q_open: np.ndarray) -> dict[str, Sweep]:
+        """The closing sweep of every finger link from ``q_open`` (n_q,), cached per value.
+
+        Each joint of a finger moves from its open value toward the limit its rate
+        points at (or stays, at rate 0), so the link's path lies in the image of that
+        box of joint values. The box is sampled every :data:`SWEEP_STEP`; between
+        samples the true position leaves the samples' hull by at most
+        1/8 sum_ij M_ij h_i h_j, with h the spacings and M_ij a bound on the second
+        derivatives (the lever arms for revolute joints, 1 for a revolute-prismatic
+        pair, 0 for two prismatic ones); :attr:`Sweep.margin` is twice that.
+        """
+        q_open = np.asarray(q_open, dtype=float)
+        key = np.round(q_open, 9).tobytes()
+        cached = self._sweeps.get(key)
+        if cached is not None:
+            return cached
+        out: dict[str, Sweep] = {}
+        for ch in self.chains:
+            qi = q_open[ch.q_index]
+            lo = np.where(ch.rates > 0, qi, np.where(ch.rates < 0, ch.lower, qi))
+            hi = np.where(ch.rates > 0, ch.upper, np.where(ch.rates < 0, qi, qi))
+            for k, ln in enumerate(ch.links):
+                geo = self.geometry.get(ln)
+                if geo is None or len(geo.vertices) == 0:
+                    continue
+                moving = ch.moves[k] & (hi - lo > 1e-12)
+                step = np.where(ch.prismatic, SWEEP_STEP[1], SWEEP_STEP[0])
+                n = np.where(moving, np.maximum(2, np.ceil((hi - lo) / step).astype(int) + 1), 1)
+                axes = [np.linspace(lo[i], hi[i], n[i]) if moving[i] else np.array([qi[i]])
+                        for i in range(len(qi))]
+                grid = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(qi))
+                q = np.repeat(q_open[None], len(grid), axis=0)
+                q[:, ch.q_index] = grid
+                F = fk(self.hand, q)[ln]
+                pts = (np.einsum("nij,vj->nvi", F[:, :3, :3], geo.vertices) + F[:, None, :3, 3]).reshape(-1, 3)
+                h = np.where(moving, (hi - lo) / np.maximum(n - 1, 1), 0.0)
+                M = np.maximum.outer(ch.lever[k], ch.lever[k])
+                M = np.where(np.logical_and.outer(ch.prismatic, ch.prismatic), 0.0,
+                             np.where(np.logical_or.outer(ch.prismatic, ch.prismatic), 1.0, M))
+                margin = 2.0 * float(h @ M @ h) / 8.0
+                try:
+                    hull = ConvexHull(pts)
+                except QhullError:
+                    # a flat sweep (a flat link that does not move, or moves in its plane): the
+                    # link's mesh at every sample, with the motion between samples as margin
+                    nv = len(geo.mesh.vertices)
+                    verts = (np.einsum("nij,vj->nvi", F[:, :3, :3], geo.mesh.vertices) + F[:, None, :3, 3])
+                    faces = (np.asarray(geo.mesh.faces)[None] + nv * np.arange(len(F))[:, None, None])
+                    obj = fcl.CollisionObject(_bvh(verts.reshape(-1, 3), faces.reshape(-1, 3)), fcl.Transform())
+                    out[ln] = Sweep([obj], np.zeros((0, 4)), margin + float(ch.lever[k] @ h))
+                    continue
+                obj = fcl.CollisionObject(_bvh(pts, hull.simplices), fcl.Transform())
+                out[ln] = Sweep([obj], hull.equations, margin)
+        self._sweeps[key] = out
+        return out
+
+    def reachable(self, q_open: np.ndarray, object_poses: np.ndarray, collider: ObjectCollider,
+                  tol: float) -> np.ndarray:
+        """Which finger links could come within ``tol`` of the object while closing.
+
+        Parameters
+        ----------
+        q_open : (g, n_q) float
+        object_poses : (g, 4, 4) float
+            Object frame -> palm frame.
+        collider : ObjectCollider
+        tol : float
+            m; a link this close at the end counts as in contact.
+
+        Returns
+        -------
+        (g, len(link_order)) bool
+            False only where the link's sweep hull (plus its margin) stays more than
+            ``tol`` from the object and does not contain it: that link cannot touch.
+        """
+        q_open = np.asarray(q_open, dtype=float).reshape(-1, self.hand.n_q)
+        out = np.zeros((len(q_open), len(self.link_order)), dtype=bool)
+        probe = np.asarray(collider.mesh.vertices[0], dtype=float)
+        for c in range(len(q_open)):
+            T = object_poses[c]
+            collider.set_pose(T)
+            sw = self.sweeps(q_open[c])
+            inside_probe = T[:3, :3] @ probe + T[:3, 3]
+            for j, ln in enumerate(self.link_order):
+                s = sw.get(ln)
+                if s is None:
+                    continue
+                # a boolean overlap test stops at the first crossing pair: far cheaper than a
+                # distance between two BVHs, and most sweeps that reach the object cross it
+                if collider.crosses_surface(s) or collider.min_distance([s]) <= s.margin + tol:
+                    out[c, j] = True
+                elif len(s.equations) and np.all(s.equations[:, :3] @ inside_probe + s.equations[:, 3] <= 0):
+                    out[c, j] = True  # the object lies wholly inside the sweep
+        return out
 
     # --- what a subclass decides ------------------------------------------------
     def joint_rates(self, finger) -> np.ndarray:

@@ -278,10 +278,21 @@ class ObjectCollider:
         return best
 
     def nearest(self, links) -> Proximity:
-        """The closest of several links (coarse answers far away, as in :meth:`distance`)."""
+        """The closest of several links (coarse answers far away, as in :meth:`distance`).
+
+        Branch and bound: every link's bounding-box distance first (a few microseconds
+        each), then the exact mesh distance in increasing box order, only while a box
+        distance is below the best found so far; a link whose box is already farther
+        cannot be the nearest. Same answer as querying every link, with a fraction of
+        the mesh queries (tens of microseconds each).
+        """
+        boxes = sorted(((self.lower_bound(link), k) for k, link in enumerate(links)),
+                       key=lambda bk: bk[0].distance)
         best = Proximity(np.inf, _NAN3, _NAN3, -1)
-        for link in links:
-            prox = self.distance(link, coarse=True)
+        for box, k in boxes:
+            if box.distance >= best.distance:
+                break
+            prox = box if box.distance > self.coarse_switch else self._query(self.object, links[k], mesh=True)
             if prox.colliding:
                 return prox
             if prox.distance < best.distance:

@@ -112,3 +112,44 @@ def test_a_finger_that_meets_nothing_closes_to_its_limit(barrett):
     upper = barrett.limits[barrett.joint_names.index("bh_j12"), 1]
     assert res.q[0, barrett.joint_names.index("bh_j12")] == pytest.approx(upper)
     assert not res.touched.any()
+
+
+# ---------------------------------------------------------------- what the closing can reach
+
+
+@pytest.mark.parametrize("hand_name", ["barrett", "sdh", "parallel_jaw"])
+def test_links_that_touch_while_closing_are_always_reachable(hand_name):
+    """The sweep test is an upper bound: over many random placements around a cylinder,
+    every link the closing makes touch is marked reachable (and some are not)."""
+    hand = load_hand(HANDS / hand_name / "hand.yaml")
+    cyl = trimesh.creation.cylinder(radius=0.03, height=0.12, sections=48)
+    s = CandidateSampler(hand, _object(cyl, "cyl"), SamplerParams())
+    rng = np.random.default_rng(3)
+    n = 60
+    from scipy.spatial.transform import Rotation
+
+    R = Rotation.random(n, random_state=rng).as_matrix()
+    # the palm 6-14 cm from the axis, facing it: placements that touch, graze and miss
+    T_op = np.stack([_pose(R[k], -(0.06 + 0.08 * rng.random()) * (R[k] @ hand.approach_axis)) for k in range(n)])
+    pre = np.column_stack([g[rng.integers(len(g), size=n)] for g in s.pre_grids])
+    q0 = s.q_open(pre)
+    T_po = _inverse(T_op)
+    reach = s.strategy.reachable(q0, T_po, s.collider, 1e-3)
+    res = s.strategy.close(q0, T_po, s.collider)
+    assert res.touched.any(), "no placement touched: the test would prove nothing"
+    assert not reach.all(), "every link reachable everywhere: the test would prove nothing"
+    missed = res.touched & ~reach
+    assert not missed.any(), [s.strategy.link_order[j] for j in np.flatnonzero(missed.any(axis=0))]
+
+
+def test_parallel_jaw_sweep_reaches_a_box_between_the_pads_and_not_one_beyond_them():
+    jaw = load_hand(HANDS / "parallel_jaw" / "hand.yaml")
+    box = trimesh.creation.box(extents=(0.03, 0.03, 0.03))
+    s = CandidateSampler(jaw, _object(box, "box"), SamplerParams())
+    q0 = s.q_open(np.zeros((1, len(s.pre_dofs))))
+    axis = np.asarray(jaw.approach_axis)
+    between = _pose(np.eye(3), -0.045 * axis)  # palm 4.5 cm back: the box between the pads
+    beyond = _pose(np.eye(3), -0.30 * axis)  # 30 cm back: nothing can reach it
+    reach = s.strategy.reachable(np.repeat(q0, 2, axis=0), _inverse(np.stack([between, beyond])), s.collider, 1e-3)
+    assert reach[0].sum() == 2
+    assert not reach[1].any()
