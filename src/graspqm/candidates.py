@@ -310,12 +310,16 @@ class CandidateSampler:
             out.append(np.einsum("bij,vj->bvi", F[:, :3, :3], self.geometry[ln].vertices) + F[:, None, :3, 3])
         return np.concatenate(out, axis=1)
 
-    def _approach(self, R: np.ndarray, x0: np.ndarray, travel: np.ndarray, frames: dict, b: int):
-        """Move candidate ``b`` in from ``x0`` until a link touches: travel t (m) or None.
+    def _approach(self, R: np.ndarray, x0: np.ndarray, travel: np.ndarray, frames: dict, b: int,
+                  beyond: float = np.inf):
+        """Move candidate ``b`` in from ``x0`` until a link touches: travel t (m), None when
+        it passes the object, inf once it is measured clear of the object beyond ``beyond``.
 
         Conservative advancement along the line (a palm step of d cannot reach the
         object), with a Newton-like guess from the nearest points' approach speed; a
-        guess that ends in collision is undone and replaced by the safe step.
+        guess that ends in collision is undone and replaced by the safe step. The
+        ``beyond`` test only reads the states the advancement visits anyway, so the touch
+        it finds is the same with or without it.
         """
         from .closing import GUARD
 
@@ -348,6 +352,8 @@ class CandidateSampler:
                     step = min(guess, d + GUARD)
                 else:
                     saved = None
+            if t > beyond:
+                return np.inf  # measured clear of the object past ``beyond``: the touch lies farther
             t += step
             if t > travel:
                 return None
@@ -379,10 +385,20 @@ class CandidateSampler:
         x0 = draw.point - s0[:, None] * draw.approach
         travel = s0 - along + self.rho - back
 
+        if p.require_feasible:
+            # Exact pre-approach feasibility: the lines on which no grasp position can let the
+            # open hand clear the table in any stable pose need no approach; the others stop
+            # their approach once past the last position that could.
+            cap = self._feasible_cap(R, x0, frames, draw, s0)
+            outcome[cap < 0] = "infeasible_in_every_pose"
+        else:
+            cap = np.full(nb, np.inf)
         hit = np.full(nb, np.nan)
-        for b in range(nb):
-            t = self._approach(R[b], x0[b], travel[b], frames, b)
-            if t is None:
+        for b in np.flatnonzero(cap >= 0):
+            t = self._approach(R[b], x0[b], travel[b], frames, b, beyond=cap[b])
+            if t == np.inf:
+                outcome[b] = "infeasible_in_every_pose"  # no touch before the last feasible grasp position
+            elif t is None:
                 outcome[b] = "missed_object"
             elif t <= 0.0:
                 outcome[b] = "approach_collision"
@@ -524,6 +540,60 @@ class CandidateSampler:
             else:
                 contacts.append((np.zeros((0, 3)), np.zeros((0, 3)), []))
         return GraspResult(closed.q, contacts, deep | inside, frames_f)
+
+    def _feasible_cap(self, R, x0, frames, draw: "_Draw", s0: np.ndarray) -> np.ndarray:
+        """Per attempt, the largest approach travel (m) at whose first touch the open hand
+        could clear the table in some stable pose; -inf where no travel can.
+
+        The grasp lies at t_g = max(hit - backoff, 0) on the line. In each pose a hand
+        vertex's height is linear in t, so the open hand clears the table, at the grasp
+        and at the pre-grasp a standoff back, for t_g in one interval [lo_s, hi_s]. The
+        first touch comes no later than the moment the palm's front point (where the
+        approach axis leaves the palm) reaches the surface point a surface line was drawn
+        through: hit <= s0 - z_front there (no bound on sphere lines). A pose with
+        lo_s > min(hi_s, max(bound - backoff, 0)) is out; the cap is the largest
+        hi_s + backoff over the poses left (a first touch farther on leaves every one out).
+        """
+        nb = len(R)
+        if not self.poses:
+            return np.full(nb, -np.inf)
+        c, standoff = self.params.table_clearance, self.params.standoff
+        a = draw.approach
+        v = np.einsum("bij,bvj->bvi", R, self._vertices(frames)) + x0[:, None]  # (b, v, 3) at t = 0
+        bound = np.where(draw.source == "surface", s0 - self._z_front, np.inf)
+        tg_max = np.maximum(bound - draw.backoff, 0.0)
+        cap = np.full(nb, -np.inf)
+        for T in self.poses:
+            n, d = T[2, :3], T[2, 3]
+            worst = (v @ n + d - c).min(axis=1)  # lowest clearance at t = 0
+            rate = a @ n  # the hand rises (> 0) or sinks (< 0) as it moves in
+            with np.errstate(divide="ignore", invalid="ignore"):
+                lo = np.where(rate > 0, -worst / rate + standoff, np.where((rate < 0) | (worst >= 0), -np.inf, np.inf))
+                hi = np.where(rate < 0, worst / -rate, np.where((rate > 0) | (worst >= 0), np.inf, -np.inf))
+            alive = np.maximum(lo, 0.0) <= np.minimum(hi, tg_max)
+            cap = np.where(alive, np.maximum(cap, hi + draw.backoff), cap)
+        return cap
+
+    @property
+    def _z_front(self) -> float:
+        """Where the approach axis leaves the palm link, along the axis (m; palm frame).
+
+        A point of the palm's surface: once it reaches the object, the hand touches. From
+        a ray cast once per hand; -inf (no bound) when the axis misses the palm.
+        """
+        if not hasattr(self, "_z_front_value"):
+            geo = self.geometry.get(self.hand.palm_link)
+            z = -np.inf
+            if geo is not None:
+                q0 = self.q_open(np.zeros((1, len(self.pre_dofs))))
+                F = fk(self.hand, q0)[self.hand.palm_link][0]
+                mesh = geo.mesh.copy().apply_transform(F)
+                origin = self.axis * (np.abs(mesh.bounds).max() * 4 + 1.0)
+                loc, _, _ = mesh.ray.intersects_location(origin[None], -self.axis[None], multiple_hits=False)
+                if len(loc):
+                    z = float(loc[0] @ self.axis)
+            self._z_front_value = z
+        return self._z_front_value
 
     def feasibility(self, T_op: np.ndarray, frames_open: dict, frames_final: dict) -> np.ndarray:
         """Whether the hand clears the table in each stable pose.

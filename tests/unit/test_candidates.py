@@ -181,6 +181,22 @@ def test_the_same_seed_gives_the_same_table_and_another_seed_another(hands):
     assert not np.allclose(a[["px", "py", "pz"]].to_numpy(), c[["px", "py", "pz"]].to_numpy())
 
 
+@pytest.mark.parametrize("hand_name, obj_name", [("barrett", "bottle_047"), ("sdh", "bowl_025"),
+                                                   ("parallel_jaw", "lemon_003")])
+def test_the_checks_before_approach_and_closing_change_no_candidate(hands, obj_name, hand_name, monkeypatch):
+    """The pre-approach feasibility bound and the closing-sweep reach test are exact: with
+    both switched off (no attempt ruled out early) the same seed gives the same table and
+    the same rejection counts."""
+    obj = _standin(obj_name)
+    fast, fast_summary = sample_candidates(hands[hand_name], obj, 12, seed=5, max_attempts=600)
+    monkeypatch.setattr(CandidateSampler, "_feasible_cap", lambda self, R, *a: np.full(len(R), np.inf))
+    monkeypatch.setattr(CandidateSampler, "reachable_contacts", lambda self, T_op, *a: np.full(len(T_op), 99))
+    slow, slow_summary = sample_candidates(hands[hand_name], obj, 12, seed=5, max_attempts=600)
+    assert len(fast) > 0
+    pd.testing.assert_frame_equal(fast, slow)
+    pd.testing.assert_frame_equal(fast_summary, slow_summary)
+
+
 def test_a_users_urdf_with_stl_meshes_plans_without_code_changes(tmp_path):
     # an L-shaped (non-convex) finger and a box palm, written as STL files
     palm = trimesh.creation.box(extents=(0.12, 0.04, 0.03), transform=_pose(np.eye(3), [0, 0, -0.015]))
