@@ -25,6 +25,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import fcl
 import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation
@@ -40,7 +41,8 @@ LOG = logging.getLogger("graspqm.candidates")
 #: Rejection reasons, in the order the summary table lists them.
 #: Name of the pre-grasp aperture among the preshape draws (see HandModel.apertures).
 APERTURE = "aperture"
-REASONS = ("missed_object", "approach_collision", "too_few_contacts", "penetration", "infeasible_in_every_pose")
+REASONS = ("missed_object", "approach_collision", "too_few_contacts", "penetration", "self_collision",
+           "infeasible_in_every_pose")
 
 #: Attempts drawn and processed together; part of the sampling stream's layout, so
 #: changing it changes which candidates a seed gives.
@@ -183,7 +185,7 @@ class _Draw:
     backoff: np.ndarray  # (b,)
 
 
-def _draw(rng, mesh, com, rho, params: SamplerParams, pre_grids: list[np.ndarray], b: int) -> _Draw:
+def _draw(rng, mesh, com, rho, params: SamplerParams, pre_combos: np.ndarray, b: int) -> _Draw:
     surface = rng.random(b) < params.surface_fraction
     pts, faces = sample_surface(mesh, b, rng)
     normals = np.asarray(mesh.face_normals, dtype=float)[faces]
@@ -197,8 +199,7 @@ def _draw(rng, mesh, com, rho, params: SamplerParams, pre_grids: list[np.ndarray
         roll = rng.integers(params.n_rolls, size=b) * (2.0 * np.pi / params.n_rolls)
     else:
         roll = rng.uniform(0.0, 2.0 * np.pi, b)
-    pre = np.column_stack([grid[rng.integers(len(grid), size=b)] for grid in pre_grids]) if pre_grids \
-        else np.zeros((b, 0))
+    pre = pre_combos[rng.integers(len(pre_combos), size=b)]
     backoff = rng.uniform(0.0, params.backoff_max, b)
     point = np.where(surface[:, None], pts, com + side)
     approach = np.where(surface[:, None], -normals, -dirs)  # the hand faces the surface / the object
@@ -286,6 +287,13 @@ class CandidateSampler:
         self.a_open = hand.open_dofs()
         self._close_k = [k for k, d in enumerate(hand.dofs) if d.role == "close"]
         self._a_closed_end = hand.open_dofs(1.0)
+        # link pairs on different fingers: the kinematic closing stops a finger at the object
+        # only, so two fingers may pass through each other (and a preshape may cross them)
+        finger_of = {ln: f for f, spec in hand.fingers.items() for ln in spec.links if ln in self.geometry}
+        self._finger_pairs = [(a, b) for i, a in enumerate(finger_of) for b in list(finger_of)[i + 1:]
+                              if finger_of[a] != finger_of[b]]
+        self._self_creq = fcl.CollisionRequest(num_max_contacts=16, enable_contact=True)
+        self.pre_combos, self.preshapes_dropped = self._preshape_combos()
 
     # -- helpers ---------------------------------------------------------------------
     def q_open(self, pre: np.ndarray) -> np.ndarray:
@@ -301,6 +309,54 @@ class CandidateSampler:
             else:
                 a[:, self.hand.dof_index(dn)] = pre[:, j]
         return self.hand.q_from_a(a)
+
+    def _preshape_combos(self) -> tuple[np.ndarray, int]:
+        """Every combination of the preshape grids the open hand can take: (k, n_pre), and
+        how many were dropped because two fingers would cross (at the SDH's larger
+        apertures the fingertips meet in front of the palm). Attempts draw one of these
+        uniformly; a preshape the real hand cannot take is not a grasp attempt.
+        """
+        grids = self.pre_grids
+        combos = np.stack(np.meshgrid(*grids, indexing="ij"), axis=-1).reshape(-1, len(grids))
+        crossed = self.self_collision(fk(self.hand, self.q_open(combos)))
+        if crossed.all():
+            from .errors import InputError
+
+            raise InputError(self.hand.sidecar_path, "every combination of the preshapes and apertures crosses "
+                             "two fingers in the open hand", "preshapes")
+        if crossed.any():
+            LOG.info("%s: %d of %d preshape combinations cross two fingers and are not drawn", self.hand.name,
+                     int(crossed.sum()), len(combos))
+        return combos[~crossed], int(crossed.sum())
+
+    def self_collision(self, frames: dict) -> np.ndarray:
+        """Whether links of two different fingers overlap deeper than ``max_penetration``: (b,) bool.
+
+        Parameters
+        ----------
+        frames : dict of str to (b, 4, 4) float
+            Link frames (palm frame), e.g. ``fk(hand, q)``.
+        """
+        nb = len(next(iter(frames.values())))
+        out = np.zeros(nb, dtype=bool)
+        limit = self.params.max_penetration
+        for r in range(nb):
+            for a, b in self._finger_pairs:
+                ga, gb = self.geometry[a], self.geometry[b]
+                ga.set_transform(frames[a][r])
+                gb.set_transform(frames[b][r])
+                for oa in ga.objects:
+                    for ob in gb.objects:
+                        res = fcl.CollisionResult()
+                        if fcl.collide(oa, ob, self._self_creq, res) and \
+                                max((c.penetration_depth for c in res.contacts), default=0.0) > limit:
+                            out[r] = True
+                            break
+                    if out[r]:
+                        break
+                if out[r]:
+                    break
+        return out
 
     def _vertices(self, frames: dict, T: np.ndarray | None = None) -> np.ndarray:
         """Hand hull vertices (b, v, 3) in the palm frame, or mapped by ``T`` (b, 4, 4)."""
@@ -436,6 +492,12 @@ class CandidateSampler:
         outcome[idx[bad]] = "penetration"
         outcome[idx[few]] = "too_few_contacts"
         ok = ~(bad | few)
+        # the closed fingers must not pass through each other either
+        crossed_final = np.zeros(len(idx), dtype=bool)
+        if ok.any():
+            crossed_final[ok] = self.self_collision({ln: F[ok] for ln, F in res.frames.items()})
+        outcome[idx[crossed_final]] = "self_collision"
+        ok &= ~crossed_final
         fo = {ln: frames[ln][idx] for ln in self.links}
         feasible = self.feasibility(T_op, fo, res.frames)
         if p.require_feasible:  # the paper's step 3: only a candidate the robot could try is selected
@@ -666,7 +728,7 @@ def sample_candidates(hand, obj, n_accepted: int = 100, seed: int = 0, params: S
     t0 = time.perf_counter()
     while len(rows) < params.n_accepted and attempts < max_attempts:
         b = CHUNK
-        draw = _draw(rng, sampler.mesh, sampler.com, sampler.rho, params, sampler.pre_grids, b)
+        draw = _draw(rng, sampler.mesh, sampler.com, sampler.rho, params, sampler.pre_combos, b)
         new, outcome = sampler.run_chunk(draw)
         need = params.n_accepted - len(rows)
         if len(new) > need:

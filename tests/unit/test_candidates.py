@@ -153,6 +153,49 @@ def test_no_link_penetrates_the_object_by_more_than_a_millimetre(runs):
         assert depth.max() < 1e-3, (hand.name, obj.name, depth.max())
 
 
+def test_no_two_fingers_of_an_accepted_candidate_overlap(runs):
+    """Independent of the planner's own check: fcl between every pair of links on
+    different fingers, open and closed, for every accepted candidate."""
+    import fcl
+
+    from graspqm.collision import hand_geometry
+
+    req = fcl.CollisionRequest(num_max_contacts=16, enable_contact=True)
+    checked = 0
+    for hand, obj, df, _ in runs:
+        geo = hand_geometry(hand)
+        finger_of = {ln: f for f, spec in hand.fingers.items() for ln in spec.links if ln in geo}
+        pairs = [(a, b) for a in finger_of for b in finger_of if a < b and finger_of[a] != finger_of[b]]
+        for col in ("q_open", "q_final"):
+            F = fk(hand, np.stack(df[col].to_numpy()))
+            for r in range(len(df)):
+                for a, b in pairs:
+                    geo[a].set_transform(F[a][r])
+                    geo[b].set_transform(F[b][r])
+                    for oa in geo[a].objects:
+                        for ob in geo[b].objects:
+                            res = fcl.CollisionResult()
+                            if fcl.collide(oa, ob, req, res):
+                                depth = max((c.penetration_depth for c in res.contacts), default=0.0)
+                                assert depth <= 1e-3, (hand.name, col, r, a, b, depth)
+                    checked += 1
+    assert checked > 0
+
+
+def test_preshapes_that_cross_two_fingers_are_never_drawn(hands):
+    """SDH: with the fingers turned toward each other a partly closed pre-grasp crosses
+    the fingertips; those combinations are dropped, the fully open ones kept."""
+    s = CandidateSampler(hands["sdh"], _standin("jar_004"), SamplerParams())
+    combos = {tuple(np.round(c, 6)) for c in s.pre_combos}
+    rot, ap = s.pre_dofs.index("rot"), s.pre_dofs.index("aperture")
+    assert s.preshapes_dropped > 0
+    for c in combos:
+        assert not (c[rot] > 1.0 and c[ap] > 0.3), c
+    assert any(c[ap] == 0.0 for c in combos) and any(c[rot] == 0.0 and c[ap] > 0 for c in combos)
+    # the Barrett's spread and apertures never cross its fingers: nothing dropped
+    assert CandidateSampler(hands["barrett"], _standin("jar_004"), SamplerParams()).preshapes_dropped == 0
+
+
 def test_feasible_poses_clear_the_table_and_infeasible_ones_do_not(runs):
     for hand, obj, df, _ in runs:
         T_op = _palm_poses(df)
