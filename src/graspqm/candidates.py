@@ -3,8 +3,8 @@
 For one hand x object, :func:`sample_candidates` draws approach lines, moves the open
 hand in along each line until it is about to touch the object, backs off a random
 little, closes the fingers (:mod:`graspqm.closing`), reads the contacts off the
-object's surface and keeps the candidate when it has at least two contacts and no
-link penetrates the object. It also records, per stable pose of the object, whether
+object's surface and keeps the candidate when it has at least two contacts, no link
+penetrates the object and no two fingers overlap. It also records, per stable pose of the object, whether
 the hand clears the table along the approach and at the grasp (``feasible``).
 
 The table it returns is ``results/{hand}/{object}/candidates.parquet``; its columns

@@ -23,7 +23,8 @@ rate x lever arm, the lever arm bounded by the chain's joint offsets plus the li
 radius), advancing by d / L cannot reach the object. A few such steps bring each link
 within ``tol`` (0.5 mm by default), which counts as touching. Joint limits cap a step.
 The hand never penetrates the object, and a finger never tunnels through a thin wall.
-Finger-finger collisions are not checked (the object is what stops a finger).
+Finger-finger collisions do not stop a finger (the object is what stops it); the planner
+rejects a closed hand whose fingers overlap (graspqm.candidates, ``self_collision``).
 
 Before closing, :meth:`ClosingStrategy.reachable` says which finger links could touch
 the object at all: every joint moves monotonically from its open value toward one
