@@ -25,13 +25,12 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import fcl
 import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation
 
 from .closing import TOUCH_TOL, make_strategy
-from .collision import ObjectCollider, hand_geometry
+from .collision import ObjectCollider, hand_geometry, penetration_depth
 from .io import write_parquet
 from .kinematics import fk
 from .rng import stream
@@ -292,8 +291,8 @@ class CandidateSampler:
         finger_of = {ln: f for f, spec in hand.fingers.items() for ln in spec.links if ln in self.geometry}
         self._finger_pairs = [(a, b) for i, a in enumerate(finger_of) for b in list(finger_of)[i + 1:]
                               if finger_of[a] != finger_of[b]]
-        self._self_creq = fcl.CollisionRequest(num_max_contacts=16, enable_contact=True)
         self.pre_combos, self.preshapes_dropped = self._preshape_combos()
+        self._z_front = self._palm_front()
 
     # -- helpers ---------------------------------------------------------------------
     def q_open(self, pre: np.ndarray) -> np.ndarray:
@@ -345,16 +344,8 @@ class CandidateSampler:
                 ga, gb = self.geometry[a], self.geometry[b]
                 ga.set_transform(frames[a][r])
                 gb.set_transform(frames[b][r])
-                for oa in ga.objects:
-                    for ob in gb.objects:
-                        res = fcl.CollisionResult()
-                        if fcl.collide(oa, ob, self._self_creq, res) and \
-                                max((c.penetration_depth for c in res.contacts), default=0.0) > limit:
-                            out[r] = True
-                            break
-                    if out[r]:
-                        break
-                if out[r]:
+                if penetration_depth(ga.objects, gb.objects) > limit:
+                    out[r] = True
                     break
         return out
 
@@ -636,26 +627,20 @@ class CandidateSampler:
             cap = np.where(alive, np.maximum(cap, hi + draw.backoff), cap)
         return cap
 
-    @property
-    def _z_front(self) -> float:
+    def _palm_front(self) -> float:
         """Where the approach axis leaves the palm link, along the axis (m; palm frame).
 
         A point of the palm's surface: once it reaches the object, the hand touches. From
-        a ray cast once per hand; -inf (no bound) when the axis misses the palm.
+        one ray cast; -inf (no bound) when the axis misses the palm.
         """
-        if not hasattr(self, "_z_front_value"):
-            geo = self.geometry.get(self.hand.palm_link)
-            z = -np.inf
-            if geo is not None:
-                q0 = self.q_open(np.zeros((1, len(self.pre_dofs))))
-                F = fk(self.hand, q0)[self.hand.palm_link][0]
-                mesh = geo.mesh.copy().apply_transform(F)
-                origin = self.axis * (np.abs(mesh.bounds).max() * 4 + 1.0)
-                loc, _, _ = mesh.ray.intersects_location(origin[None], -self.axis[None], multiple_hits=False)
-                if len(loc):
-                    z = float(loc[0] @ self.axis)
-            self._z_front_value = z
-        return self._z_front_value
+        geo = self.geometry.get(self.hand.palm_link)
+        if geo is None:
+            return -np.inf
+        F = fk(self.hand, self.q_open(np.zeros((1, len(self.pre_dofs)))))[self.hand.palm_link][0]
+        mesh = geo.mesh.copy().apply_transform(F)
+        origin = self.axis * (np.abs(mesh.bounds).max() * 4 + 1.0)
+        loc, _, _ = mesh.ray.intersects_location(origin[None], -self.axis[None], multiple_hits=False)
+        return float(loc[0] @ self.axis) if len(loc) else -np.inf
 
     def feasibility(self, T_op: np.ndarray, frames_open: dict, frames_final: dict) -> np.ndarray:
         """Whether the hand clears the table in each stable pose.

@@ -154,6 +154,21 @@ def hand_geometry(hand, links=None) -> dict[str, LinkGeometry]:
     return out
 
 
+#: Collision request with contacts (penetration depths), shared by the depth queries.
+_DEPTH_REQUEST = fcl.CollisionRequest(num_max_contacts=64, enable_contact=True)
+
+
+def penetration_depth(objects_a, objects_b) -> float:
+    """Largest penetration depth fcl reports between two sets of placed fcl objects (m, 0 if apart)."""
+    depth = 0.0
+    for oa in objects_a:
+        for ob in objects_b:
+            res = fcl.CollisionResult()
+            if fcl.collide(oa, ob, _DEPTH_REQUEST, res):
+                depth = max(depth, max((c.penetration_depth for c in res.contacts), default=0.0))
+    return float(depth)
+
+
 @dataclass
 class Proximity:
     """Result of a distance query, in the query frame.
@@ -205,7 +220,6 @@ class ObjectCollider:
         self.box = fcl.CollisionObject(fcl.Box(*np.asarray(obb.primitive.extents, dtype=float)), fcl.Transform())
         self._dreq = fcl.DistanceRequest(enable_nearest_points=True)
         self._breq = fcl.DistanceRequest()
-        self._creq = fcl.CollisionRequest(num_max_contacts=64, enable_contact=True)
         self._cbool = fcl.CollisionRequest()
         self.set_pose(np.eye(4))
 
@@ -305,12 +319,7 @@ class ObjectCollider:
 
     def penetration(self, link: LinkGeometry) -> float:
         """Largest penetration depth fcl reports between the link and the surface (m, 0 if none)."""
-        depth = 0.0
-        for o in link.objects:
-            res = fcl.CollisionResult()
-            if fcl.collide(self.object, o, self._creq, res):
-                depth = max(depth, max((c.penetration_depth for c in res.contacts), default=0.0))
-        return float(depth)
+        return penetration_depth([self.object], link.objects)
 
     def surface_contact(self, link: LinkGeometry) -> Proximity:
         """For a link crossing the surface: the surface point nearest fcl's contact points.
@@ -321,7 +330,7 @@ class ObjectCollider:
         pos = []
         for o in link.objects:
             res = fcl.CollisionResult()
-            if fcl.collide(self.object, o, self._creq, res):
+            if fcl.collide(self.object, o, _DEPTH_REQUEST, res):
                 pos.extend(np.asarray(c.pos, dtype=float) for c in res.contacts)
         if not pos:
             return Proximity(0.0, np.full(3, np.nan), np.full(3, np.nan), -1, True)

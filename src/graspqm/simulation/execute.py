@@ -272,7 +272,7 @@ class _Run:
     def _in_palm(self) -> tuple:
         """The object's pose in the palm frame and the joint values, for the settled-hold test."""
         w = self.w
-        pos, orn = p.getBasePositionAndOrientation(w.body, physicsClientId=w.client)
+        pos, orn = w.object_state()[:2]
         inv = p.invertTransform(*w.palm_pose())
         rel_pos, rel_orn = p.multiplyTransforms(*inv, pos, orn)
         return np.array(rel_pos), np.array(rel_orn), w.joint_states()[0]
