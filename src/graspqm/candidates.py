@@ -30,7 +30,7 @@ import pandas as pd
 from scipy.spatial.transform import Rotation
 
 from .closing import TOUCH_TOL, make_strategy
-from .collision import ObjectCollider, hand_geometry, penetration_depth
+from .collision import ObjectCollider, hand_geometry, kdop_sweep, penetration_depth
 from .io import write_parquet
 from .kinematics import fk
 from .rng import stream
@@ -293,6 +293,9 @@ class CandidateSampler:
                               if finger_of[a] != finger_of[b]]
         self.pre_combos, self.preshapes_dropped = self._preshape_combos()
         self._z_front = self._palm_front()
+        # where each link's hull vertices start in _vertices' concatenation
+        sizes = [len(self.geometry[ln].vertices) for ln in self.links]
+        self._link_starts = np.cumsum([0] + sizes[:-1])[np.asarray(sizes) > 0]
 
     # -- helpers ---------------------------------------------------------------------
     def q_open(self, pre: np.ndarray) -> np.ndarray:
@@ -357,8 +360,28 @@ class CandidateSampler:
             out.append(np.einsum("bij,vj->bvi", F[:, :3, :3], self.geometry[ln].vertices) + F[:, None, :3, 3])
         return np.concatenate(out, axis=1)
 
+    def _kdop_windows(self, v0: np.ndarray, approach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per attempt and link, the travel window outside which the link cannot touch the object.
+
+        Each link's hull vertices ``v0`` (b, v, 3; object frame, travel 0) projected on the
+        object's k-DOP axes give the link's k-DOP; :func:`graspqm.collision.kdop_sweep`
+        tells where it can meet the object's along the approach line.
+
+        Returns
+        -------
+        enter, leave : (b, links) float; enter = inf where the link never can.
+        """
+        C = self.collider
+        P = v0 @ C.dop_axes.T  # (b, v, A)
+        lo = np.minimum.reduceat(P, self._link_starts, axis=1)  # (b, links, A)
+        hi = np.maximum.reduceat(P, self._link_starts, axis=1)
+        rate = (approach @ C.dop_axes.T)[:, None, :]
+        enter, leave = kdop_sweep(lo, hi, rate, C.dop_lo, C.dop_hi)
+        never = (enter > leave) | (leave < 0)
+        return np.where(never, np.inf, enter), np.where(never, -np.inf, leave)
+
     def _approach(self, R: np.ndarray, x0: np.ndarray, travel: np.ndarray, frames: dict, b: int,
-                  beyond: float = np.inf):
+                  beyond: float = np.inf, window: tuple[np.ndarray, np.ndarray] | None = None):
         """Move candidate ``b`` in from ``x0`` until a link touches: travel t (m), None when
         it passes the object, inf once it is measured clear of the object beyond ``beyond``.
 
@@ -366,20 +389,23 @@ class CandidateSampler:
         object), with a Newton-like guess from the nearest points' approach speed; a
         guess that ends in collision is undone and replaced by the safe step. The
         ``beyond`` test only reads the states the advancement visits anyway, so the touch
-        it finds is the same with or without it.
+        it finds is the same with or without it. ``window``: per link the travel
+        (enter, leave) outside which it cannot touch (:meth:`_kdop_windows`); the search
+        starts where the first enters, and a link is only measured inside its window.
         """
         from .closing import GUARD
 
         tol = self.params.touch_tol
         Rt = R.T
         base = -Rt @ x0
-        t, saved = 0.0, None
+        enter, leave = window if window is not None else (np.zeros(len(self.links)), np.full(len(self.links), np.inf))
+        t, saved = max(float(enter.min()) - tol, 0.0), None
         for ln in self.links:
             self.geometry[ln].set_transform(frames[ln][b])
         links = list(self.geometry.values())
         for _ in range(100):
             self.collider.set_pose(_pose(Rt, base - t * self.axis))
-            prox = self.collider.nearest(links)
+            prox = self.collider.nearest(links, np.where(t > leave, np.inf, enter - t))
             if prox.colliding:
                 if saved is None:
                     return t  # cannot happen from a conservative state; caught as a reject
@@ -423,7 +449,8 @@ class CandidateSampler:
         R = palm_rotations(draw.approach, draw.roll, self.axis)
         q_open = self.q_open(draw.preshape)
         frames = fk(self.hand, q_open)
-        z = self._vertices(frames) @ self.axis  # (b, v): extent along the approach
+        V = self._vertices(frames)  # (b, v, 3) open hand, palm frame
+        z = V @ self.axis  # (b, v): extent along the approach
         reach, back = z.max(axis=1), z.min(axis=1)
         # Start where every hand point is beyond the object's bounding sphere (no collision
         # possible) and at least a standoff back; stop once the hand has passed the object.
@@ -431,18 +458,25 @@ class CandidateSampler:
         s0 = along + self.rho + reach + p.standoff + 0.01
         x0 = draw.point - s0[:, None] * draw.approach
         travel = s0 - along + self.rho - back
+        v0 = np.einsum("bij,bvj->bvi", R, V) + x0[:, None]  # (b, v, 3) at travel 0, object frame
+        # No link can touch the object outside the travel window where its k-DOP meets the
+        # object's: the approach starts at the first, and a line with none misses the object.
+        enter, leave = self._kdop_windows(v0, draw.approach)
+        first = enter.min(axis=1)
+        missed = ~(first <= travel)
+        outcome[missed] = "missed_object"
 
         if p.require_feasible:
             # Exact pre-approach feasibility: the lines on which no grasp position can let the
             # open hand clear the table in any stable pose need no approach; the others stop
             # their approach once past the last position that could.
-            cap = self._feasible_cap(R, x0, frames, draw, s0)
-            outcome[cap < 0] = "infeasible_in_every_pose"
+            cap = self._feasible_cap(v0, draw, s0, first)
+            outcome[(cap < 0) & ~missed] = "infeasible_in_every_pose"
         else:
             cap = np.full(nb, np.inf)
         hit = np.full(nb, np.nan)
-        for b in np.flatnonzero(cap >= 0):
-            t = self._approach(R[b], x0[b], travel[b], frames, b, beyond=cap[b])
+        for b in np.flatnonzero((cap >= 0) & ~missed):
+            t = self._approach(R[b], x0[b], travel[b], frames, b, beyond=cap[b], window=(enter[b], leave[b]))
             if t == np.inf:
                 outcome[b] = "infeasible_in_every_pose"  # no touch before the last feasible grasp position
             elif t is None:
@@ -538,7 +572,7 @@ class CandidateSampler:
             for ln in static:
                 geo = self.geometry[ln]
                 geo.set_transform(frames_open[ln][r])
-                count[r] += self.collider.min_distance([geo]) <= tol
+                count[r] += not self.collider.apart(geo, tol) and self.collider.min_distance([geo]) <= tol
         return count
 
     def grasp(self, T_op: np.ndarray, q_open: np.ndarray) -> "GraspResult":
@@ -577,7 +611,7 @@ class CandidateSampler:
             for ln in self.links:
                 geo = self.geometry[ln]
                 geo.set_transform(frames_f[ln][r])
-                prox = self.collider.distance(geo, coarse=True)
+                prox = self.collider.distance(geo, coarse=True, from_hull=False)
                 if prox.colliding:
                     # touching with at most a sliver of overlap is a contact; deeper is a reject
                     if self.collider.penetration(geo) > p.max_penetration:
@@ -594,7 +628,7 @@ class CandidateSampler:
                 contacts.append((np.zeros((0, 3)), np.zeros((0, 3)), []))
         return GraspResult(closed.q, contacts, deep | inside, frames_f)
 
-    def _feasible_cap(self, R, x0, frames, draw: "_Draw", s0: np.ndarray) -> np.ndarray:
+    def _feasible_cap(self, v0: np.ndarray, draw: "_Draw", s0: np.ndarray, first: np.ndarray) -> np.ndarray:
         """Per attempt, the largest approach travel (m) at whose first touch the open hand
         could clear the table in some stable pose; -inf where no travel can.
 
@@ -607,14 +641,15 @@ class CandidateSampler:
         lo_s > min(hi_s, max(bound - backoff, 0)) is out; the cap is the largest
         hi_s + backoff over the poses left (a first touch farther on leaves every one out).
         """
-        nb = len(R)
+        nb = len(v0)
         if not self.poses:
             return np.full(nb, -np.inf)
         c, standoff = self.params.table_clearance, self.params.standoff
         a = draw.approach
-        v = np.einsum("bij,bvj->bvi", R, self._vertices(frames)) + x0[:, None]  # (b, v, 3) at t = 0
+        v = v0
         bound = np.where(draw.source == "surface", s0 - self._z_front, np.inf)
         tg_max = np.maximum(bound - draw.backoff, 0.0)
+        tg_min = np.minimum(np.maximum(first - draw.backoff, 0.0), tg_max)
         cap = np.full(nb, -np.inf)
         for T in self.poses:
             n, d = T[2, :3], T[2, 3]
@@ -623,7 +658,7 @@ class CandidateSampler:
             with np.errstate(divide="ignore", invalid="ignore"):
                 lo = np.where(rate > 0, -worst / rate + standoff, np.where((rate < 0) | (worst >= 0), -np.inf, np.inf))
                 hi = np.where(rate < 0, worst / -rate, np.where((rate > 0) | (worst >= 0), np.inf, -np.inf))
-            alive = np.maximum(lo, 0.0) <= np.minimum(hi, tg_max)
+            alive = np.maximum(lo, tg_min) <= np.minimum(hi, tg_max)
             cap = np.where(alive, np.maximum(cap, hi + draw.backoff), cap)
         return cap
 

@@ -36,7 +36,7 @@ strategy; a candidate that cannot reach two contacts needs no closing.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import fcl
 import numpy as np
@@ -103,12 +103,17 @@ class Sweep:
 
     ``objects``: an fcl BVH of the hull's surface (the :class:`LinkGeometry` interface of
     the collider's queries); ``equations`` (f, 4) its facets (inside: n.x + b <= 0);
-    ``margin`` (m) bounds how far the true sweep bulges beyond the sampled hull.
+    ``margin`` (m) bounds how far the true sweep bulges beyond the sampled hull;
+    ``vertices`` (v, 3) the hull's vertices and ``convex`` the hull as fcl.Convex, for
+    the collider's cheap lower bound (:meth:`ObjectCollider.hull_bound`).
     """
 
     objects: list
     equations: np.ndarray
     margin: float
+    vertices: np.ndarray | None = None
+    convex: list | None = None
+    transform: np.ndarray = field(default_factory=lambda: np.eye(4))
 
 
 @dataclass
@@ -209,7 +214,10 @@ class ClosingStrategy:
                     out[ln] = Sweep([obj], np.zeros((0, 4)), margin + float(ch.lever[k] @ h))
                     continue
                 obj = fcl.CollisionObject(_bvh(pts, hull.simplices), fcl.Transform())
-                out[ln] = Sweep([obj], hull.equations, margin)
+                vi = np.unique(hull.simplices)
+                faces = np.column_stack((np.full(len(hull.simplices), 3), np.searchsorted(vi, hull.simplices)))
+                convex = fcl.CollisionObject(fcl.Convex(pts[vi], len(faces), faces.ravel()), fcl.Transform())
+                out[ln] = Sweep([obj], hull.equations, margin, pts[vi], [convex])
         self._sweeps[key] = out
         return out
 
@@ -246,6 +254,8 @@ class ClosingStrategy:
                     continue
                 # a boolean overlap test stops at the first crossing pair: far cheaper than a
                 # distance between two BVHs, and most sweeps that reach the object cross it
+                if collider.apart(s, s.margin + tol):
+                    continue  # a cheap lower bound already keeps it out of reach
                 if collider.crosses_surface(s) or collider.min_distance([s]) <= s.margin + tol:
                     out[c, j] = True
                 elif len(s.equations) and np.all(s.equations[:, :3] @ inside_probe + s.equations[:, 3] <= 0):

@@ -132,6 +132,7 @@ class LinkGeometry:
 
     def set_transform(self, T: np.ndarray) -> None:
         """Place the link: ``T`` (4, 4) link frame -> query frame."""
+        self.transform = T
         tf = fcl.Transform(T[:3, :3], T[:3, 3])
         for o in self.objects:
             o.setTransform(tf)
@@ -169,6 +170,66 @@ def penetration_depth(objects_a, objects_b) -> float:
     return float(depth)
 
 
+def _hull_faces_on_mesh(mesh: trimesh.Trimesh):
+    """The convex hull's triangles that are triangles of the mesh itself.
+
+    Returns the hull's (f, 3, 3) triangle corners, (f, 3) unit normals, (f,) plane
+    offsets and (f,) the mesh face each one is (-1: not a mesh face, e.g. it spans a
+    concavity), all in the object frame.
+    """
+    hull = mesh.convex_hull
+    key = {tuple(v): i for i, v in enumerate(np.round(np.asarray(mesh.vertices, dtype=float), 12).tolist())}
+    vid = np.array([key.get(tuple(v), -1) for v in np.round(np.asarray(hull.vertices, dtype=float), 12).tolist()])
+    faces = {tuple(sorted(f)): i for i, f in enumerate(np.asarray(mesh.faces).tolist())}
+    ids = np.array([faces.get(tuple(sorted(vid[f])), -1) if np.all(vid[f] >= 0) else -1
+                    for f in np.asarray(hull.faces)])
+    tri = np.asarray(hull.triangles, dtype=float)
+    normals = np.asarray(hull.face_normals, dtype=float)
+    return tri, normals, np.einsum("fi,fi->f", normals, tri[:, 0]), ids
+
+
+def kdop_axes(n: int = 32) -> np.ndarray:
+    """``n`` directions spread over a hemisphere (n, 3): with both signs, the 2n face normals of a k-DOP."""
+    i = np.arange(n) + 0.5
+    z = 1.0 - i / n  # golden-angle lattice on z in (0, 1]
+    r = np.sqrt(np.clip(1.0 - z * z, 0.0, None))
+    phi = np.pi * (3.0 - np.sqrt(5.0)) * i
+    return np.column_stack((r * np.cos(phi), r * np.sin(phi), z))
+
+
+def kdop_sweep(lo: np.ndarray, hi: np.ndarray, rate: np.ndarray, fixed_lo: np.ndarray,
+               fixed_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The travel interval in which a translating convex set can meet a fixed one.
+
+    On each axis the moving set's projection ``[lo + t rate, hi + t rate]`` overlaps the
+    fixed set's ``[fixed_lo, fixed_hi]`` for one interval of travel t; two convex sets
+    can only touch where every axis overlaps (no separating axis), so the intersection
+    ``[enter, leave]`` of those intervals contains every touching t. ``enter`` is
+    therefore a lower bound of the first touch, and ``enter > leave`` means they never
+    touch. Exact for the k-DOPs of both sets along the axes, a bound for anything inside.
+
+    Parameters
+    ----------
+    lo, hi : (..., A) float
+        Smallest and largest projection of the moving set on each axis at t = 0.
+    rate : (..., A) float
+        The motion direction projected on each axis (d projection / d t).
+    fixed_lo, fixed_hi : (A,) float
+
+    Returns
+    -------
+    enter, leave : (...) float, -inf / inf where unbounded.
+    """
+    overlap = (hi >= fixed_lo) & (lo <= fixed_hi)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = (fixed_lo - hi) / rate  # where the moving max reaches the fixed min
+        b = (fixed_hi - lo) / rate  # where the moving min leaves the fixed max
+    still_lo = np.where(overlap, -np.inf, np.inf)
+    lower = np.where(rate > 0, a, np.where(rate < 0, b, still_lo))
+    upper = np.where(rate > 0, b, np.where(rate < 0, a, -still_lo))
+    return lower.max(axis=-1), upper.min(axis=-1)
+
+
 @dataclass
 class Proximity:
     """Result of a distance query, in the query frame.
@@ -203,30 +264,46 @@ class ObjectCollider:
         Object mesh (object frame). Watertight for the inside test to be exact.
     """
 
-    #: Below this bounding-box distance (m) :meth:`distance` asks the exact mesh.
+    #: Below this bounding-box distance (m) :meth:`distance` asks the convex hull.
     coarse_switch = 0.01
+    #: Below this convex-hull distance (m) :meth:`distance` asks the exact mesh. Above the
+    #: contact tolerance (1 mm), so every contact is read from the mesh.
+    hull_switch = 0.003
 
     def __init__(self, mesh: trimesh.Trimesh):
         self.mesh = mesh
         self.face_normals = np.asarray(mesh.face_normals, dtype=float)
         self.object = fcl.CollisionObject(_bvh(mesh.vertices, mesh.faces), fcl.Transform())
-        # The oriented bounding box contains the mesh, so its distance is a lower bound
-        # of the mesh's: a safe advancement step, and a box query costs a few
-        # microseconds where a far BVH query costs hundreds. (Not the convex hull as an
-        # fcl.Convex: with hundreds of vertices fcl's GJK overestimated its distance by
-        # up to 9 mm in our tests, which is not a lower bound.)
+        # The oriented bounding box and the convex hull contain the mesh, so their
+        # distances are lower bounds of the mesh's: safe advancement steps, at a few
+        # microseconds a query where a BVH query costs 20-150 (see hull_bound).
         obb = mesh.bounding_box_oriented
         self._box_in_object = np.asarray(obb.primitive.transform, dtype=float)
         self.box = fcl.CollisionObject(fcl.Box(*np.asarray(obb.primitive.extents, dtype=float)), fcl.Transform())
+        self._box_vertices = np.asarray(obb.vertices, dtype=float)
+        try:
+            self.hull = fcl.CollisionObject(_convex(mesh), fcl.Transform())
+            self._hull_vertices = np.asarray(mesh.convex_hull.vertices, dtype=float)
+            self._hull_faces = _hull_faces_on_mesh(mesh)
+        except Exception:  # qhull fails on a flat mesh: no hull tier
+            self.hull = None
         self._dreq = fcl.DistanceRequest(enable_nearest_points=True)
         self._breq = fcl.DistanceRequest()
         self._cbool = fcl.CollisionRequest()
+        # The object's k-DOP (its box axes and 32 spread directions, both signs): where a
+        # translating link can first touch it, for all candidates at once (kdop_sweep).
+        self.dop_axes = np.vstack([self._box_in_object[:3, :3].T, kdop_axes(32)])
+        proj = np.asarray(mesh.vertices, dtype=float) @ self.dop_axes.T
+        self.dop_lo, self.dop_hi = proj.min(axis=0), proj.max(axis=0)
         self.set_pose(np.eye(4))
 
     def set_pose(self, T: np.ndarray) -> None:
         """Place the object: ``T`` (4, 4) object frame -> query frame."""
         self.pose = np.asarray(T, dtype=float)
-        self.object.setTransform(fcl.Transform(self.pose[:3, :3], self.pose[:3, 3]))
+        tf = fcl.Transform(self.pose[:3, :3], self.pose[:3, 3])
+        self.object.setTransform(tf)
+        if self.hull is not None:
+            self.hull.setTransform(tf)
         B = self.pose @ self._box_in_object
         self.box.setTransform(fcl.Transform(B[:3, :3], B[:3, 3]))
 
@@ -249,23 +326,114 @@ class ObjectCollider:
                          int(best_res.b1) if mesh else -1)
 
     def lower_bound(self, link: LinkGeometry) -> Proximity:
-        """Distance from the link to the object's oriented bounding box: never more than the true distance."""
-        return self._query(self.box, link, mesh=False)
+        """A lower bound of the link's distance from the object through its oriented bounding box (m)."""
+        return self._support_bound(self.box, self._box_vertices, link)
 
-    def distance(self, link: LinkGeometry, coarse: bool = False) -> Proximity:
+    def hull_bound(self, link: LinkGeometry) -> Proximity:
+        """A lower bound of the link's distance from the object through its convex hull (m; 0 inside the hull)."""
+        return self._support_bound(self.hull, self._hull_vertices, link)
+
+    def _support_bound(self, target, target_vertices: np.ndarray, link) -> Proximity:
+        """Distance from ``link`` to a convex ``target`` containing the object, verified to be a lower bound.
+
+        fcl's GJK may stop early and overestimate (by up to 10 mm on hulls of hundreds
+        of vertices, 0.4 mm on a box against a 32-vertex cylinder, in our tests), so its
+        answer is used only for its direction n: the gap between the link's and the
+        target's supports along n is a true lower bound (a projection never lengthens a
+        distance), and equals the distance when GJK converged (within 0.2 mm in 99.9 % of
+        our hull tests). A few microseconds of GJK and two small products, against
+        20-150 us for the mesh. ``target_vertices``: the target's vertices, object frame.
+        """
+        best_d, best_res = np.inf, None
+        for o in getattr(link, "convex", None) or link.objects:
+            res = fcl.DistanceResult()
+            d = float(fcl.distance(target, o, self._dreq, res))
+            if d <= 0:
+                return Proximity(0.0, _NAN3, _NAN3, -1)
+            if d < best_d:
+                best_d, best_res = d, res
+        if best_res is None:
+            return Proximity(np.inf, _NAN3, _NAN3, -1)
+        p_obj, p_link = (np.asarray(x, dtype=float) for x in best_res.nearest_points)
+        n = p_link - p_obj
+        norm = float(np.sqrt(n @ n))
+        if norm <= 0.0:
+            return Proximity(0.0, _NAN3, _NAN3, -1)
+        n /= norm
+        T, P = link.transform, self.pose
+        gap = (float((link.vertices @ (T[:3, :3].T @ n)).min()) + float(T[:3, 3] @ n)
+               - float((target_vertices @ (P[:3, :3].T @ n)).max()) - float(P[:3, 3] @ n))
+        return Proximity(min(max(gap, 0.0), best_d), p_obj, p_link, -1)
+
+    def _on_mesh(self, hull: Proximity) -> Proximity | None:
+        """The exact mesh answer from a hull answer, when the hull's nearest point lies on a
+        hull triangle that is a mesh triangle (where the object is convex): the mesh
+        contains that point, so its distance lies between the verified bound and the
+        point's distance; within 1 um of each other, the bound is the answer (never above
+        the exact one). None otherwise."""
+        if not (hull.distance > 0.0 and np.all(np.isfinite(hull.point))):
+            return None
+        upper = float(np.linalg.norm(hull.link_point - hull.point))
+        if upper - hull.distance > 1e-6:
+            return None
+        P = self.pose
+        p = P[:3, :3].T @ (hull.point - P[:3, 3])  # object frame
+        tri, normals, offsets, ids = self._hull_faces
+        f = int(np.argmax(normals @ p - offsets))  # the facet the point lies on
+        if ids[f] < 0:
+            return None
+        a, b, c = tri[f]
+        # barycentric containment (the point may sit on a neighbouring facet's edge)
+        v0, v1, v2 = b - a, c - a, p - a
+        d00, d01, d11, d20, d21 = v0 @ v0, v0 @ v1, v1 @ v1, v2 @ v0, v2 @ v1
+        den = d00 * d11 - d01 * d01
+        if den <= 0:
+            return None
+        v = (d11 * d20 - d01 * d21) / den
+        w = (d00 * d21 - d01 * d20) / den
+        if min(v, w, 1.0 - v - w) < -1e-9:
+            return None
+        return Proximity(hull.distance, hull.point, hull.link_point, int(ids[f]))
+
+    def apart(self, link, limit: float) -> bool:
+        """True when a cheap lower bound (box, then hull) already puts ``link`` farther than
+        ``limit`` from the object; False means only that the exact query must decide."""
+        if self.lower_bound(link).distance > limit:
+            return True
+        return self.hull is not None and link.vertices is not None and self.hull_bound(link).distance > limit
+
+    def _bounded(self, link: LinkGeometry, box: Proximity, from_hull: bool = True) -> Proximity:
+        """The cheapest answer good enough: ``box`` (a lower bound) beyond coarse_switch,
+        the hull bound beyond hull_switch, else the exact distance (from the hull where it
+        is the mesh and ``from_hull``, else from the mesh)."""
+        if box.distance > self.coarse_switch:
+            return box
+        if self.hull is not None:
+            hull = self.hull_bound(link)
+            if hull.distance > self.hull_switch:
+                return hull
+            on_mesh = self._on_mesh(hull) if from_hull else None
+            if on_mesh is not None:
+                return on_mesh
+        return self._query(self.object, link, mesh=True)
+
+    def distance(self, link: LinkGeometry, coarse: bool = False, from_hull: bool = True) -> Proximity:
         """Smallest distance from the link (at its current transform) to the object surface.
 
         Parameters
         ----------
         coarse : bool
-            When the object's bounding box is farther than :attr:`coarse_switch`,
-            return the box distance (a lower bound; ``face`` -1, nearest points on the
-            box): enough to advance safely, and much faster far from the object.
+            Far from the object return a lower bound (``face`` -1): the box distance
+            beyond :attr:`coarse_switch`, the hull bound beyond :attr:`hull_switch`;
+            enough to advance safely, and much faster.
+        from_hull : bool
+            With ``coarse``, let the exact answer near the object come from the hull
+            where the hull is the mesh (:meth:`_on_mesh`): same distance, but on a flat
+            contact patch its nearest point may be another point of the patch than the
+            mesh query's. False where the point is kept (contacts).
         """
         if coarse:
-            box = self.lower_bound(link)
-            if box.distance > self.coarse_switch:
-                return box
+            return self._bounded(link, self.lower_bound(link), from_hull)
         return self._query(self.object, link, mesh=True)
 
     def min_distance(self, links) -> float:
@@ -291,22 +459,26 @@ class ObjectCollider:
                 best = min(best, d)
         return best
 
-    def nearest(self, links) -> Proximity:
+    def nearest(self, links, bounds: np.ndarray | None = None) -> Proximity:
         """The closest of several links (coarse answers far away, as in :meth:`distance`).
 
         Branch and bound: every link's bounding-box distance first (a few microseconds
-        each), then the exact mesh distance in increasing box order, only while a box
+        each), then the finer answers in increasing box order, only while a box
         distance is below the best found so far; a link whose box is already farther
         cannot be the nearest. Same answer as querying every link, with a fraction of
-        the mesh queries (tens of microseconds each).
+        the mesh queries (tens of microseconds each). ``bounds`` (one per link), when
+        given, replace the box distances: any lower bounds known without a query.
         """
-        boxes = sorted(((self.lower_bound(link), k) for k, link in enumerate(links)),
-                       key=lambda bk: bk[0].distance)
+        if bounds is None:
+            boxes = sorted(((self.lower_bound(link), k) for k, link in enumerate(links)),
+                           key=lambda bk: bk[0].distance)
+        else:
+            boxes = [(Proximity(max(float(bounds[k]), 0.0), _NAN3, _NAN3, -1), k) for k in np.argsort(bounds)]
         best = Proximity(np.inf, _NAN3, _NAN3, -1)
         for box, k in boxes:
             if box.distance >= best.distance:
                 break
-            prox = box if box.distance > self.coarse_switch else self._query(self.object, links[k], mesh=True)
+            prox = self._bounded(links[k], box)
             if prox.colliding:
                 return prox
             if prox.distance < best.distance:

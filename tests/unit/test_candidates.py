@@ -325,3 +325,37 @@ def test_unknown_config_key_is_named():
         SamplerParams.from_config({"n_acepted": 3})
     p = SamplerParams.from_config({"n_accepted": 3, "standoff_mm": 80, "backoff_max_mm": 10})
     assert (p.n_accepted, p.standoff, p.backoff_max) == (3, 0.08, 0.01)
+
+
+@pytest.mark.parametrize("hand_name, obj_name", [("barrett", "bottle_047"), ("sdh", "bowl_025")])
+def test_the_kdop_windows_and_hull_answers_find_the_same_first_touch(hands, hand_name, obj_name):
+    """The approach's shortcuts (start where the first k-DOP meets the object's, measure a
+    link only inside its window, the hull's answers) find the first touch the plain
+    search finds (from travel 0, every link's box, then the mesh), to the touch tolerance."""
+    from graspqm.candidates import _draw
+    from graspqm.rng import stream
+
+    sampler = CandidateSampler(hands[hand_name], _standin(obj_name), SamplerParams())
+    p = sampler.params
+    draw = _draw(stream(7, "test"), sampler.mesh, sampler.com, sampler.rho, p, sampler.pre_combos, 48)
+    R = palm_rotations(draw.approach, draw.roll, sampler.axis)
+    frames = fk(sampler.hand, sampler.q_open(draw.preshape))
+    V = sampler._vertices(frames)
+    z = V @ sampler.axis
+    along = np.sum((draw.point - sampler.com) * draw.approach, axis=1)
+    s0 = along + sampler.rho + z.max(axis=1) + p.standoff + 0.01
+    x0 = draw.point - s0[:, None] * draw.approach
+    travel = s0 - along + sampler.rho - z.min(axis=1)
+    enter, leave = sampler._kdop_windows(np.einsum("bij,bvj->bvi", R, V) + x0[:, None], draw.approach)
+    fast = [sampler._approach(R[b], x0[b], travel[b], frames, b, window=(enter[b], leave[b])) for b in range(48)]
+    hull, sampler.collider.hull = sampler.collider.hull, None
+    plain = [sampler._approach(R[b], x0[b], travel[b], frames, b) for b in range(48)]
+    sampler.collider.hull = hull
+    hits = 0
+    for b, (f, s) in enumerate(zip(fast, plain)):
+        assert (f is None) == (s is None), b
+        if s is not None:
+            hits += 1
+            assert abs(f - s) <= p.touch_tol, (b, f, s)
+            assert enter[b].min() <= s + p.touch_tol  # the window starts before the touch
+    assert hits > 10
