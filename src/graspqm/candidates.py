@@ -357,8 +357,19 @@ class CandidateSampler:
         out = []
         for ln in self.links:
             F = frames[ln] if T is None else T @ frames[ln]
-            out.append(np.einsum("bij,vj->bvi", F[:, :3, :3], self.geometry[ln].vertices) + F[:, None, :3, 3])
+            out.append(self.geometry[ln].vertices @ np.swapaxes(F[:, :3, :3], 1, 2) + F[:, None, :3, 3])
         return np.concatenate(out, axis=1)
+
+    def _lowest(self, frames: dict, T: np.ndarray, normals: np.ndarray) -> np.ndarray:
+        """Lowest hand point along each of ``normals`` (p, 3), with the palm at ``T``
+        (k, 4, 4) in the object frame: (k, p). The supports of the links' hull vertices,
+        without placing every vertex."""
+        low = np.full((len(T), len(normals)), np.inf)
+        for ln in self.links:
+            M = T @ frames[ln]
+            W = np.swapaxes(M[:, :3, :3], 1, 2) @ normals.T  # (k, 3, p): each normal in the link frame
+            low = np.minimum(low, (self.geometry[ln].vertices @ W).min(axis=1) + M[:, :3, 3] @ normals.T)
+        return low
 
     def _kdop_windows(self, v0: np.ndarray, approach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per attempt and link, the travel window outside which the link cannot touch the object.
@@ -373,8 +384,9 @@ class CandidateSampler:
         """
         C = self.collider
         P = v0 @ C.dop_axes.T  # (b, v, A)
-        lo = np.minimum.reduceat(P, self._link_starts, axis=1)  # (b, links, A)
-        hi = np.maximum.reduceat(P, self._link_starts, axis=1)
+        ends = list(self._link_starts[1:]) + [P.shape[1]]
+        lo = np.stack([P[:, a:e].min(axis=1) for a, e in zip(self._link_starts, ends)], axis=1)  # (b, links, A)
+        hi = np.stack([P[:, a:e].max(axis=1) for a, e in zip(self._link_starts, ends)], axis=1)
         rate = (approach @ C.dop_axes.T)[:, None, :]
         enter, leave = kdop_sweep(lo, hi, rate, C.dop_lo, C.dop_hi)
         never = (enter > leave) | (leave < 0)
@@ -398,14 +410,22 @@ class CandidateSampler:
         tol = self.params.touch_tol
         Rt = R.T
         base = -Rt @ x0
-        enter, leave = window if window is not None else (np.zeros(len(self.links)), np.full(len(self.links), np.inf))
+        n_l = len(self.links)
+        enter, leave = window if window is not None else (np.zeros(n_l), np.full(n_l, np.inf))
         t, saved = max(float(enter.min()) - tol, 0.0), None
         for ln in self.links:
             self.geometry[ln].set_transform(frames[ln][b])
         links = list(self.geometry.values())
+        # Each link's last measured distance (a lower bound) and where: moving the hand by
+        # dt changes it by at most |dt|, so it bounds the link later without a new query.
+        known, at = np.full(n_l, -np.inf), np.zeros(n_l)
         for _ in range(100):
             self.collider.set_pose(_pose(Rt, base - t * self.axis))
-            prox = self.collider.nearest(links, np.where(t > leave, np.inf, enter - t))
+            measured = np.full(n_l, np.nan)
+            bounds = np.where(t > leave, np.inf, np.maximum(enter - t, known - np.abs(t - at)))
+            prox = self.collider.nearest(links, bounds, measured)
+            got = ~np.isnan(measured)
+            known[got], at[got] = measured[got], t
             if prox.colliding:
                 if saved is None:
                     return t  # cannot happen from a conservative state; caught as a reject
@@ -701,14 +721,12 @@ class CandidateSampler:
         pre[:, :3, 3] -= self.params.standoff * (T_op[:, :3, :3] @ self.axis)
         fo = frames_open
         # The approach is a straight translation, so a vertex's height is linear along it
-        # and lowest at one of its ends: the pre-grasp or the grasp pose.
-        verts = np.concatenate([self._vertices(fo, pre), self._vertices(fo, T_op),
-                                self._vertices(frames_final, T_op)], axis=1)  # (k, v, 3), object frame
-        out = np.empty((k, len(self.poses)), dtype=bool)
-        for s, T in enumerate(self.poses):
-            zt = verts @ T[2, :3] + T[2, 3]
-            out[:, s] = zt.min(axis=1) >= self.params.table_clearance
-        return out
+        # and lowest at one of its ends: the pre-grasp or the grasp pose. A pose's height
+        # is the object frame's coordinate along its row 2 (table normal) plus offset.
+        up = np.array([T[2, :3] for T in self.poses])
+        low = np.minimum(np.minimum(self._lowest(fo, pre, up), self._lowest(fo, T_op, up)),
+                         self._lowest(frames_final, T_op, up))
+        return low + np.array([T[2, 3] for T in self.poses]) >= self.params.table_clearance
 
 
 def sample_candidates(hand, obj, n_accepted: int = 100, seed: int = 0, params: SamplerParams | None = None,

@@ -36,7 +36,7 @@ strategy; a candidate that cannot reach two contacts needs no closing.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import fcl
 import numpy as np
@@ -113,7 +113,6 @@ class Sweep:
     margin: float
     vertices: np.ndarray | None = None
     convex: list | None = None
-    transform: np.ndarray = field(default_factory=lambda: np.eye(4))
 
 
 @dataclass

@@ -19,6 +19,7 @@ with :meth:`LinkGeometry.set_transform`.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import fcl
@@ -133,6 +134,7 @@ class LinkGeometry:
     def set_transform(self, T: np.ndarray) -> None:
         """Place the link: ``T`` (4, 4) link frame -> query frame."""
         self.transform = T
+        self.placed = None  # the hull vertices in the query frame, made when first asked
         tf = fcl.Transform(T[:3, :3], T[:3, 3])
         for o in self.objects:
             o.setTransform(tf)
@@ -168,6 +170,16 @@ def penetration_depth(objects_a, objects_b) -> float:
             if fcl.collide(oa, ob, _DEPTH_REQUEST, res):
                 depth = max(depth, max((c.penetration_depth for c in res.contacts), default=0.0))
     return float(depth)
+
+
+def _placed(link) -> np.ndarray:
+    """The link's (or sweep's) hull vertices in the query frame, cached until it moves."""
+    v = getattr(link, "placed", None)
+    if v is None:
+        T = getattr(link, "transform", None)
+        v = link.vertices if T is None else link.vertices @ T[:3, :3].T + T[:3, 3]
+        link.placed = v
+    return v
 
 
 def _hull_faces_on_mesh(mesh: trimesh.Trimesh):
@@ -300,6 +312,7 @@ class ObjectCollider:
     def set_pose(self, T: np.ndarray) -> None:
         """Place the object: ``T`` (4, 4) object frame -> query frame."""
         self.pose = np.asarray(T, dtype=float)
+        self._placed_box = self._placed_hull = None  # vertices in the query frame, made when first asked
         tf = fcl.Transform(self.pose[:3, :3], self.pose[:3, 3])
         self.object.setTransform(tf)
         if self.hull is not None:
@@ -354,15 +367,20 @@ class ObjectCollider:
                 best_d, best_res = d, res
         if best_res is None:
             return Proximity(np.inf, _NAN3, _NAN3, -1)
-        p_obj, p_link = (np.asarray(x, dtype=float) for x in best_res.nearest_points)
+        p_obj, p_link = best_res.nearest_points
         n = p_link - p_obj
-        norm = float(np.sqrt(n @ n))
+        norm = math.sqrt(n @ n)
         if norm <= 0.0:
             return Proximity(0.0, _NAN3, _NAN3, -1)
-        n /= norm
-        T, P = link.transform, self.pose
-        gap = (float((link.vertices @ (T[:3, :3].T @ n)).min()) + float(T[:3, 3] @ n)
-               - float((target_vertices @ (P[:3, :3].T @ n)).max()) - float(P[:3, 3] @ n))
+        # the supports along n of both vertex sets, in the query frame
+        placed = self._placed_box if target is self.box else self._placed_hull
+        if placed is None:
+            placed = target_vertices @ self.pose[:3, :3].T + self.pose[:3, 3]
+            if target is self.box:
+                self._placed_box = placed
+            else:
+                self._placed_hull = placed
+        gap = (float((_placed(link) @ n).min()) - float((placed @ n).max())) / norm
         return Proximity(min(max(gap, 0.0), best_d), p_obj, p_link, -1)
 
     def _on_mesh(self, hull: Proximity) -> Proximity | None:
@@ -396,18 +414,24 @@ class ObjectCollider:
         return Proximity(hull.distance, hull.point, hull.link_point, int(ids[f]))
 
     def apart(self, link, limit: float) -> bool:
-        """True when a cheap lower bound (box, then hull) already puts ``link`` farther than
-        ``limit`` from the object; False means only that the exact query must decide."""
-        if self.lower_bound(link).distance > limit:
-            return True
-        return self.hull is not None and link.vertices is not None and self.hull_bound(link).distance > limit
+        """True when a cheap lower bound (the hull's, else the box's) already puts ``link``
+        farther than ``limit`` from the object; False means only that the exact query must decide."""
+        if self.hull is not None:
+            return self.hull_bound(link).distance > limit
+        return self.lower_bound(link).distance > limit
 
-    def _bounded(self, link: LinkGeometry, box: Proximity, from_hull: bool = True) -> Proximity:
-        """The cheapest answer good enough: ``box`` (a lower bound) beyond coarse_switch,
-        the hull bound beyond hull_switch, else the exact distance (from the hull where it
-        is the mesh and ``from_hull``, else from the mesh)."""
-        if box.distance > self.coarse_switch:
+    def _bounded(self, link: LinkGeometry, box: Proximity | None = None, from_hull: bool = True) -> Proximity:
+        """The cheapest answer good enough: ``box`` (a lower bound, optional) beyond
+        coarse_switch; the hull bound beyond hull_switch (without a hull, the box's beyond
+        coarse_switch); else the exact distance (from the hull where it is the mesh and
+        ``from_hull``, else from the mesh). The hull bound costs about what the box's
+        does and is tighter, so with a hull the box is not asked."""
+        if box is not None and box.distance > self.coarse_switch:
             return box
+        if self.hull is None and box is None:
+            box = self.lower_bound(link)
+            if box.distance > self.coarse_switch:
+                return box
         if self.hull is not None:
             hull = self.hull_bound(link)
             if hull.distance > self.hull_switch:
@@ -433,7 +457,7 @@ class ObjectCollider:
             mesh query's. False where the point is kept (contacts).
         """
         if coarse:
-            return self._bounded(link, self.lower_bound(link), from_hull)
+            return self._bounded(link, None, from_hull)
         return self._query(self.object, link, mesh=True)
 
     def min_distance(self, links) -> float:
@@ -459,7 +483,7 @@ class ObjectCollider:
                 best = min(best, d)
         return best
 
-    def nearest(self, links, bounds: np.ndarray | None = None) -> Proximity:
+    def nearest(self, links, bounds: np.ndarray | None = None, measured: np.ndarray | None = None) -> Proximity:
         """The closest of several links (coarse answers far away, as in :meth:`distance`).
 
         Branch and bound: every link's bounding-box distance first (a few microseconds
@@ -468,6 +492,8 @@ class ObjectCollider:
         cannot be the nearest. Same answer as querying every link, with a fraction of
         the mesh queries (tens of microseconds each). ``bounds`` (one per link), when
         given, replace the box distances: any lower bounds known without a query.
+        ``measured`` (one per link), when given, receives the distance (or finer lower
+        bound) of every link that was queried; the others are left as they are.
         """
         if bounds is None:
             boxes = sorted(((self.lower_bound(link), k) for k, link in enumerate(links)),
@@ -479,6 +505,8 @@ class ObjectCollider:
             if box.distance >= best.distance:
                 break
             prox = self._bounded(links[k], box)
+            if measured is not None and prox is not box:
+                measured[k] = prox.distance
             if prox.colliding:
                 return prox
             if prox.distance < best.distance:
