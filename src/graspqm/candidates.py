@@ -524,12 +524,13 @@ class CandidateSampler:
         # than two such links the candidate is rejected before closing (exact, see
         # ClosingStrategy.reachable; it only saves the closing of hopeless candidates).
         fo = {ln: frames[ln][idx] for ln in self.links}
-        few0 = self.reachable_contacts(T_op, q_open[idx], fo) < 2
+        reach = self.strategy.reachable(q_open[idx], _inverse(T_op), self.collider, self._reach_tol)
+        few0 = self.reachable_contacts(T_op, q_open[idx], fo, reach) < 2
         outcome[idx[few0]] = "too_few_contacts"
-        idx, x_grasp, T_op = idx[~few0], x_grasp[~few0], T_op[~few0]
+        idx, x_grasp, T_op, reach = idx[~few0], x_grasp[~few0], T_op[~few0], reach[~few0]
         if idx.size == 0:
             return [], outcome
-        res = self.grasp(T_op, q_open[idx])
+        res = self.grasp(T_op, q_open[idx], reach)
         q_final, contacts = res.q_final, res.contacts
         n_c = np.array([len(c[2]) for c in contacts])
         bad = res.penetrating
@@ -572,19 +573,26 @@ class CandidateSampler:
             rows.append(row)
         return rows, outcome
 
-    def reachable_contacts(self, T_op: np.ndarray, q_open: np.ndarray, frames_open: dict) -> np.ndarray:
+    @property
+    def _reach_tol(self) -> float:
+        """Within this of the object (m) a link may count as a contact or touch."""
+        return max(self.params.contact_tol, self.params.touch_tol) + 1e-6
+
+    def reachable_contacts(self, T_op: np.ndarray, q_open: np.ndarray, frames_open: dict,
+                           reach: np.ndarray | None = None) -> np.ndarray:
         """How many contact links could touch the object at the end of closing: (k,) int.
 
         Finger links whose closing sweep reaches the object, plus the other contact links
         (the palm) already within the contact tolerance: they do not move while closing.
         An upper bound of the contact count (one contact per link after merging).
+        ``reach``: the finger links' :meth:`ClosingStrategy.reachable`, if already known.
         """
-        p = self.params
-        tol = max(p.contact_tol, p.touch_tol) + 1e-6
+        tol = self._reach_tol
         T_po = _inverse(np.asarray(T_op, dtype=float).reshape(-1, 4, 4))
         order = self.strategy.link_order
-        fingers = self.strategy.reachable(q_open, T_po, self.collider, tol)[
-            :, [j for j, ln in enumerate(order) if ln in self.contact_links]]
+        if reach is None:
+            reach = self.strategy.reachable(q_open, T_po, self.collider, tol)
+        fingers = reach[:, [j for j, ln in enumerate(order) if ln in self.contact_links]]
         count = fingers.sum(axis=1)
         static = [ln for ln in self.contact_links if ln not in order]
         for r in range(len(T_po)):
@@ -595,7 +603,7 @@ class CandidateSampler:
                 count[r] += not self.collider.apart(geo, tol) and self.collider.min_distance([geo]) <= tol
         return count
 
-    def grasp(self, T_op: np.ndarray, q_open: np.ndarray) -> "GraspResult":
+    def grasp(self, T_op: np.ndarray, q_open: np.ndarray, reach: np.ndarray | None = None) -> "GraspResult":
         """Close the hand at given palm poses and read the contacts (no approach, no sampling).
 
         Parameters
@@ -604,6 +612,8 @@ class CandidateSampler:
             Palm frame -> object frame at the grasp.
         q_open : (k, n_q) float
             Joint values before closing.
+        reach : (k, links) bool, optional
+            Which finger links can reach the object (see ClosingStrategy.close).
 
         Returns
         -------
@@ -613,7 +623,7 @@ class CandidateSampler:
         T_op = np.asarray(T_op, dtype=float).reshape(-1, 4, 4)
         k = len(T_op)
         T_po = _inverse(T_op)
-        closed = self.strategy.close(q_open, T_po, self.collider)
+        closed = self.strategy.close(q_open, T_po, self.collider, reach)
         frames_f = fk(self.hand, closed.q)
         # Penetration, checked afresh at the final configuration: fcl's depth where a
         # link crosses the surface, and an inside test for a link wholly inside.

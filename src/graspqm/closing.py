@@ -316,7 +316,8 @@ class ClosingStrategy:
                      tuple(j.child for j in joints), np.array([j.axis for j in joints], dtype=float),
                      np.array([t == "prismatic" for t in types]))
 
-    def close(self, q_open: np.ndarray, object_poses: np.ndarray, collider: ObjectCollider) -> ClosingResult:
+    def close(self, q_open: np.ndarray, object_poses: np.ndarray, collider: ObjectCollider,
+              reach: np.ndarray | None = None) -> ClosingResult:
         """Close every finger of g candidates.
 
         Parameters
@@ -326,6 +327,10 @@ class ClosingStrategy:
         object_poses : (g, 4, 4) float
             Object frame -> palm frame of each candidate.
         collider : ObjectCollider
+        reach : (g, len(link_order)) bool, optional
+            :meth:`reachable` (with a tolerance of at least ``tol``): a link that cannot
+            come within it of the object can neither touch nor limit a step, so it is not
+            measured.
 
         Returns
         -------
@@ -340,6 +345,7 @@ class ClosingStrategy:
             active.append((ch.rates != 0) & (room > 1e-12))
         offsets = np.cumsum([0] + [len(ch.links) for ch in self.chains])
         touched = np.zeros((g, offsets[-1]), dtype=bool)
+        self._reach = np.ones((g, offsets[-1]), dtype=bool) if reach is None else np.asarray(reach, dtype=bool)
         iterations = np.zeros(g, dtype=int)
         # Last conservative state of a finger whose last step was a guess: (q of its joints, distances).
         saved: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
@@ -362,7 +368,7 @@ class ClosingStrategy:
         n_l = len(ch.links)
         dist = np.full(n_l, np.inf)
         normal_speed = np.zeros(n_l)  # speed of each link's nearest point toward the object
-        measured = ch.moves[:, act].any(axis=1)
+        measured = ch.moves[:, act].any(axis=1) & self._reach[c, offsets[f]:offsets[f] + n_l]
         for k in np.flatnonzero(measured):
             geo = self.geometry.get(ch.links[k])
             if geo is None:

@@ -185,9 +185,10 @@ def _placed(link) -> np.ndarray:
 def _hull_faces_on_mesh(mesh: trimesh.Trimesh):
     """The convex hull's triangles that are triangles of the mesh itself.
 
-    Returns the hull's (f, 3, 3) triangle corners, (f, 3) unit normals, (f,) plane
-    offsets and (f,) the mesh face each one is (-1: not a mesh face, e.g. it spans a
-    concavity), all in the object frame.
+    Returns the hull's (f, 3) unit normals, (f,) plane offsets, (f, 3) first corners,
+    (f, 3, 3) maps from a point's offset to that corner onto (u, v, height) in the
+    triangle (barycentric u, v of the other two corners) and (f,) the mesh face each
+    one is (-1: not a mesh face, e.g. it spans a concavity), all in the object frame.
     """
     hull = mesh.convex_hull
     key = {tuple(v): i for i, v in enumerate(np.round(np.asarray(mesh.vertices, dtype=float), 12).tolist())}
@@ -197,7 +198,12 @@ def _hull_faces_on_mesh(mesh: trimesh.Trimesh):
                     for f in np.asarray(hull.faces)])
     tri = np.asarray(hull.triangles, dtype=float)
     normals = np.asarray(hull.face_normals, dtype=float)
-    return tri, normals, np.einsum("fi,fi->f", normals, tri[:, 0]), ids
+    frames = np.stack([tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0], normals], axis=-1)  # columns
+    keep = np.abs(np.linalg.det(frames)) > 1e-18  # a sliver triangle cannot be used
+    maps = np.zeros_like(frames)
+    maps[keep] = np.linalg.inv(frames[keep])
+    ids = np.where(keep, ids, -1)
+    return normals, np.einsum("fi,fi->f", normals, tri[:, 0]), tri[:, 0].copy(), maps, ids
 
 
 def kdop_axes(n: int = 32) -> np.ndarray:
@@ -395,21 +401,14 @@ class ObjectCollider:
         if upper - hull.distance > 1e-6:
             return None
         P = self.pose
-        p = P[:3, :3].T @ (hull.point - P[:3, 3])  # object frame
-        tri, normals, offsets, ids = self._hull_faces
+        p = (hull.point - P[:3, 3]) @ P[:3, :3]  # object frame
+        normals, offsets, corner, maps, ids = self._hull_faces
         f = int(np.argmax(normals @ p - offsets))  # the facet the point lies on
         if ids[f] < 0:
             return None
-        a, b, c = tri[f]
         # barycentric containment (the point may sit on a neighbouring facet's edge)
-        v0, v1, v2 = b - a, c - a, p - a
-        d00, d01, d11, d20, d21 = v0 @ v0, v0 @ v1, v1 @ v1, v2 @ v0, v2 @ v1
-        den = d00 * d11 - d01 * d01
-        if den <= 0:
-            return None
-        v = (d11 * d20 - d01 * d21) / den
-        w = (d00 * d21 - d01 * d20) / den
-        if min(v, w, 1.0 - v - w) < -1e-9:
+        u, v, _ = (maps[f] @ (p - corner[f])).tolist()
+        if min(u, v, 1.0 - u - v) < -1e-9:
             return None
         return Proximity(hull.distance, hull.point, hull.link_point, int(ids[f]))
 
