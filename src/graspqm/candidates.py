@@ -665,31 +665,45 @@ class CandidateSampler:
         The grasp lies at t_g = max(hit - backoff, 0) on the line. In each pose a hand
         vertex's height is linear in t, so the open hand clears the table, at the grasp
         and at the pre-grasp a standoff back, for t_g in one interval [lo_s, hi_s]. The
-        first touch comes no later than the moment the palm's front point (where the
-        approach axis leaves the palm) reaches the surface point a surface line was drawn
-        through: hit <= s0 - z_front there (no bound on sphere lines). A pose with
-        lo_s > min(hi_s, max(bound - backoff, 0)) is out; the cap is the largest
-        hi_s + backoff over the poses left (a first touch farther on leaves every one out).
+        first touch comes no earlier than ``first`` (the k-DOP bound) and no later than the
+        moment the palm's front point (where the approach axis leaves the palm) reaches
+        the surface: at the sampled point of a surface line (hit <= s0 - z_front), where a
+        ray cast finds the first crossing on a sphere line. A pose whose interval misses
+        the grasp's possible range is out; the cap is the largest hi_s + backoff over the
+        poses left (a first touch farther on leaves every one out).
         """
         nb = len(v0)
         if not self.poses:
             return np.full(nb, -np.inf)
         c, standoff = self.params.table_clearance, self.params.standoff
         a = draw.approach
-        v = v0
-        bound = np.where(draw.source == "surface", s0 - self._z_front, np.inf)
-        tg_max = np.maximum(bound - draw.backoff, 0.0)
-        tg_min = np.minimum(np.maximum(first - draw.backoff, 0.0), tg_max)
-        cap = np.full(nb, -np.inf)
+        lo, hi = [], []
         for T in self.poses:
             n, d = T[2, :3], T[2, 3]
-            worst = (v @ n + d - c).min(axis=1)  # lowest clearance at t = 0
+            worst = (v0 @ n + d - c).min(axis=1)  # lowest clearance at t = 0
             rate = a @ n  # the hand rises (> 0) or sinks (< 0) as it moves in
             with np.errstate(divide="ignore", invalid="ignore"):
-                lo = np.where(rate > 0, -worst / rate + standoff, np.where((rate < 0) | (worst >= 0), -np.inf, np.inf))
-                hi = np.where(rate < 0, worst / -rate, np.where((rate > 0) | (worst >= 0), np.inf, -np.inf))
+                lo.append(np.where(rate > 0, -worst / rate + standoff,
+                                   np.where((rate < 0) | (worst >= 0), -np.inf, np.inf)))
+                hi.append(np.where(rate < 0, worst / -rate, np.where((rate > 0) | (worst >= 0), np.inf, -np.inf)))
+        lo, hi = np.array(lo), np.array(hi)  # (poses, b)
+        earliest = np.maximum(first - draw.backoff, 0.0)
+
+        def cap_and_alive(cross):
+            tg_max = np.maximum(cross - self._z_front - draw.backoff, 0.0)
+            tg_min = np.minimum(earliest, tg_max)
             alive = np.maximum(lo, tg_min) <= np.minimum(hi, tg_max)
-            cap = np.where(alive, np.maximum(cap, hi + draw.backoff), cap)
+            return np.where(alive, hi + draw.backoff, -np.inf).max(axis=0), alive, tg_min
+
+        cross = np.where(draw.source == "surface", s0, np.inf)
+        cap, alive, tg_min = cap_and_alive(cross)
+        # A ray can only rule out a sphere line that some pose keeps alive now, and none
+        # at its earliest grasp (no later bound can rule such a pose out).
+        need = np.flatnonzero((draw.source == "sphere") & (cap >= 0) & ~(alive & (lo <= tg_min)).any(axis=0))
+        if need.size and np.isfinite(self._z_front):
+            cross[need] = self.collider.first_hits(draw.point[need] - s0[need, None] * a[need], a[need],
+                                                   float(2.0 * (s0.max() + self.rho)))
+            cap = cap_and_alive(cross)[0]
         return cap
 
     def _palm_front(self) -> float:

@@ -307,6 +307,8 @@ class ObjectCollider:
             self.hull = None
         self._dreq = fcl.DistanceRequest(enable_nearest_points=True)
         self._breq = fcl.DistanceRequest()
+        self._ray_request = fcl.CollisionRequest(num_max_contacts=64, enable_contact=True)
+        self._triangles = np.asarray(mesh.triangles, dtype=float)
         self._cbool = fcl.CollisionRequest()
         # The object's k-DOP (its box axes and 32 spread directions, both signs): where a
         # translating link can first touch it, for all candidates at once (kdop_sweep).
@@ -511,6 +513,55 @@ class ObjectCollider:
             if prox.distance < best.distance:
                 best = prox
         return best
+
+    def first_hits(self, origins: np.ndarray, directions: np.ndarray, length: float) -> np.ndarray:
+        """Where rays first cross the object's surface: (n,) distance along each unit
+        direction from its origin (object frame), inf when none within ``length``.
+
+        fcl finds the triangles a thin box around each ray touches (its BVH does the
+        culling); the exact ray-triangle intersection (Moller-Trumbore) of those gives the
+        distance. A ray crossing a triangle always touches the box around it, so no
+        crossing is missed (up to the 64 contacts fcl reports per ray).
+        """
+        origins = np.asarray(origins, dtype=float).reshape(-1, 3)
+        directions = np.asarray(directions, dtype=float).reshape(-1, 3)
+        out = np.full(len(origins), np.inf)
+        if len(origins) == 0:
+            return out
+        ray = fcl.Box(2e-6, 2e-6, float(length))  # along z, centred
+        helper = np.where(np.abs(directions[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+        x = np.cross(helper, directions)
+        x /= np.linalg.norm(x, axis=1, keepdims=True)
+        frames = np.stack([x, np.cross(directions, x), directions], axis=-1)  # columns: z -> direction
+        centres = origins + 0.5 * length * directions
+        self.object.setTransform(fcl.Transform())
+        pairs = []
+        try:
+            for i in range(len(origins)):
+                res = fcl.CollisionResult()
+                fcl.collide(self.object, fcl.CollisionObject(ray, fcl.Transform(frames[i], centres[i])),
+                            self._ray_request, res)
+                pairs.extend((i, c.b1) for c in res.contacts)
+        finally:
+            self.object.setTransform(fcl.Transform(self.pose[:3, :3], self.pose[:3, 3]))
+        if not pairs:
+            return out
+        r, f = np.array(pairs).T
+        tri = self._triangles[f]
+        o, d = origins[r], directions[r]
+        v0, e1, e2 = tri[:, 0], tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]
+        p = np.cross(d, e2)
+        det = np.einsum("fi,fi->f", p, e1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / det
+            s = o - v0
+            u = np.einsum("fi,fi->f", s, p) * inv
+            q = np.cross(s, e1)
+            v = np.einsum("fi,fi->f", q, d) * inv
+            t = np.einsum("fi,fi->f", q, e2) * inv
+        ok = (np.abs(det) > 1e-18) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t >= 0) & (t <= length)
+        np.minimum.at(out, r[ok], t[ok])
+        return out
 
     def crosses_surface(self, link: LinkGeometry) -> bool:
         """True when the link's geometry intersects the object's surface triangles."""

@@ -151,3 +151,22 @@ def test_apart_never_rules_out_a_link_within_the_limit():
                 ruled_out += 1
                 assert d > limit
     assert ruled_out > 100
+
+
+def test_first_hits_agree_with_trimesh_ray_casting():
+    mesh = trimesh.creation.annulus(r_min=0.03, r_max=0.05, height=0.04)
+    col = ObjectCollider(mesh)
+    col.set_pose(_at(0.3, 0.0, 0.0))  # the object frame is used whatever the query pose
+    rng = np.random.default_rng(4)
+    d = rng.normal(size=(200, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    o = rng.normal(scale=0.02, size=(200, 3)) - 0.2 * d
+    got = col.first_hits(o, d, 0.4)
+    want = np.full(200, np.inf)
+    loc, ray, _ = mesh.ray.intersects_location(o, d, multiple_hits=True)
+    for p, k in zip(loc, ray):
+        want[k] = min(want[k], (p - o[k]) @ d[k])
+    assert np.isfinite(want).sum() > 100 and (~np.isfinite(want)).sum() > 5  # hits and misses both
+    np.testing.assert_array_equal(np.isfinite(got), np.isfinite(want))
+    np.testing.assert_allclose(got[np.isfinite(want)], want[np.isfinite(want)], atol=1e-9)
+    np.testing.assert_allclose(col.pose[:3, 3], [0.3, 0, 0])
