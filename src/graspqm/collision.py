@@ -182,28 +182,54 @@ def _placed(link) -> np.ndarray:
     return v
 
 
-def _hull_faces_on_mesh(mesh: trimesh.Trimesh):
-    """The convex hull's triangles that are triangles of the mesh itself.
+@dataclass
+class _HullOnMesh:
+    """Where the object's convex hull is the mesh itself: per hull facet (unit normal,
+    plane offset) the mesh faces lying in its plane (CSR: ``faces[start[f]:start[f + 1]]``),
+    and per mesh face its first corner and the map from a point's offset to that corner
+    onto (u, v, height) in the triangle (barycentric u, v of the other two corners)."""
 
-    Returns the hull's (f, 3) unit normals, (f,) plane offsets, (f, 3) first corners,
-    (f, 3, 3) maps from a point's offset to that corner onto (u, v, height) in the
-    triangle (barycentric u, v of the other two corners) and (f,) the mesh face each
-    one is (-1: not a mesh face, e.g. it spans a concavity), all in the object frame.
-    """
-    hull = mesh.convex_hull
-    key = {tuple(v): i for i, v in enumerate(np.round(np.asarray(mesh.vertices, dtype=float), 12).tolist())}
-    vid = np.array([key.get(tuple(v), -1) for v in np.round(np.asarray(hull.vertices, dtype=float), 12).tolist()])
-    faces = {tuple(sorted(f)): i for i, f in enumerate(np.asarray(mesh.faces).tolist())}
-    ids = np.array([faces.get(tuple(sorted(vid[f])), -1) if np.all(vid[f] >= 0) else -1
-                    for f in np.asarray(hull.faces)])
-    tri = np.asarray(hull.triangles, dtype=float)
-    normals = np.asarray(hull.face_normals, dtype=float)
-    frames = np.stack([tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0], normals], axis=-1)  # columns
-    keep = np.abs(np.linalg.det(frames)) > 1e-18  # a sliver triangle cannot be used
-    maps = np.zeros_like(frames)
-    maps[keep] = np.linalg.inv(frames[keep])
-    ids = np.where(keep, ids, -1)
-    return normals, np.einsum("fi,fi->f", normals, tri[:, 0]), tri[:, 0].copy(), maps, ids
+    normals: np.ndarray
+    offsets: np.ndarray
+    start: np.ndarray
+    faces: np.ndarray
+    corner: np.ndarray
+    maps: np.ndarray
+
+    @classmethod
+    def of(cls, mesh: trimesh.Trimesh) -> "_HullOnMesh":
+        hull = mesh.convex_hull
+        normals = np.asarray(hull.face_normals, dtype=float)
+        offsets = np.einsum("fi,fi->f", normals, np.asarray(hull.triangles, dtype=float)[:, 0])
+        tri = np.asarray(mesh.triangles, dtype=float)
+        fn = np.asarray(mesh.face_normals, dtype=float)
+        tol = 1e-9 * max(float(np.linalg.norm(mesh.extents)), 1e-12)
+        # a mesh face lies in a hull facet's plane: same normal, every corner on the plane
+        # (a planar quad may be split along the other diagonal in the hull, so the
+        # triangles themselves need not match)
+        lists = []
+        for f0 in range(0, len(normals), 256):
+            n = normals[f0:f0 + 256]
+            same = (fn @ n.T > 1.0 - 1e-9) & np.all(np.abs(np.einsum("mki,hi->mkh", tri, n) - offsets[f0:f0 + 256])
+                                                     <= tol, axis=1)
+            lists.extend(np.flatnonzero(same[:, h]) for h in range(same.shape[1]))
+        start = np.cumsum([0] + [len(x) for x in lists])
+        frames = np.stack([tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0], fn], axis=-1)  # columns
+        keep = np.abs(np.linalg.det(frames)) > 1e-18  # a sliver triangle cannot be used
+        maps = np.zeros_like(frames)
+        maps[keep] = np.linalg.inv(frames[keep])
+        faces = np.concatenate(lists).astype(int) if lists else np.zeros(0, int)
+        return cls(normals, offsets, start, faces, tri[:, 0].copy(), maps)
+
+    def face_at(self, p: np.ndarray) -> int:
+        """The mesh face containing hull point ``p`` (object frame), -1 if none."""
+        f = int(np.argmax(self.normals @ p - self.offsets))  # the facet p lies on
+        cand = self.faces[self.start[f]:self.start[f + 1]]
+        if cand.size == 0:
+            return -1
+        uvh = np.einsum("kij,kj->ki", self.maps[cand], p - self.corner[cand])
+        inside = (uvh[:, 0] >= -1e-9) & (uvh[:, 1] >= -1e-9) & (uvh[:, 0] + uvh[:, 1] <= 1.0 + 1e-9)
+        return int(cand[np.argmax(inside)]) if inside.any() else -1
 
 
 def kdop_axes(n: int = 32) -> np.ndarray:
@@ -302,7 +328,7 @@ class ObjectCollider:
         try:
             self.hull = fcl.CollisionObject(_convex(mesh), fcl.Transform())
             self._hull_vertices = np.asarray(mesh.convex_hull.vertices, dtype=float)
-            self._hull_faces = _hull_faces_on_mesh(mesh)
+            self._hull_faces = _HullOnMesh.of(mesh)
         except Exception:  # qhull fails on a flat mesh: no hull tier
             self.hull = None
         self._dreq = fcl.DistanceRequest(enable_nearest_points=True)
@@ -393,7 +419,7 @@ class ObjectCollider:
 
     def _on_mesh(self, hull: Proximity) -> Proximity | None:
         """The exact mesh answer from a hull answer, when the hull's nearest point lies on a
-        hull triangle that is a mesh triangle (where the object is convex): the mesh
+        mesh face (where the object is convex the hull's facets are its faces): the mesh
         contains that point, so its distance lies between the verified bound and the
         point's distance; within 1 um of each other, the bound is the answer (never above
         the exact one). None otherwise."""
@@ -403,16 +429,10 @@ class ObjectCollider:
         if upper - hull.distance > 1e-6:
             return None
         P = self.pose
-        p = (hull.point - P[:3, 3]) @ P[:3, :3]  # object frame
-        normals, offsets, corner, maps, ids = self._hull_faces
-        f = int(np.argmax(normals @ p - offsets))  # the facet the point lies on
-        if ids[f] < 0:
+        face = self._hull_faces.face_at((hull.point - P[:3, 3]) @ P[:3, :3])  # object frame
+        if face < 0:
             return None
-        # barycentric containment (the point may sit on a neighbouring facet's edge)
-        u, v, _ = (maps[f] @ (p - corner[f])).tolist()
-        if min(u, v, 1.0 - u - v) < -1e-9:
-            return None
-        return Proximity(hull.distance, hull.point, hull.link_point, int(ids[f]))
+        return Proximity(hull.distance, hull.point, hull.link_point, face)
 
     def apart(self, link, limit: float) -> bool:
         """True when a cheap lower bound (the hull's, else the box's) already puts ``link``
