@@ -12,11 +12,17 @@ the machine runs; wall seconds are printed beside it. Writes
 
 from __future__ import annotations
 
-import argparse
-import platform
-import sys
-import time
-from pathlib import Path
+import os
+
+# A per-core figure: BLAS / OpenMP must not use the other core.
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ[_var] = "1"
+
+import argparse  # noqa: E402
+import platform  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -207,19 +207,17 @@ class _HullOnMesh:
         # a mesh face lies in a hull facet's plane: same normal, every corner on the plane
         # (a planar quad may be split along the other diagonal in the hull, so the
         # triangles themselves need not match)
-        lists = []
-        for f0 in range(0, len(normals), 256):
-            n = normals[f0:f0 + 256]
-            same = (fn @ n.T > 1.0 - 1e-9) & np.all(np.abs(np.einsum("mki,hi->mkh", tri, n) - offsets[f0:f0 + 256])
-                                                     <= tol, axis=1)
-            lists.extend(np.flatnonzero(same[:, h]) for h in range(same.shape[1]))
-        start = np.cumsum([0] + [len(x) for x in lists])
+        m, h = np.nonzero(fn @ normals.T > 1.0 - 1e-9)  # parallel pairs (few)
+        on = np.all(np.abs(np.einsum("pki,pi->pk", tri[m], normals[h]) - offsets[h, None]) <= tol, axis=1)
+        m, h = m[on], h[on]
+        order = np.argsort(h, kind="stable")
+        m, h = m[order], h[order]
+        start = np.searchsorted(h, np.arange(len(normals) + 1))
         frames = np.stack([tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0], fn], axis=-1)  # columns
         keep = np.abs(np.linalg.det(frames)) > 1e-18  # a sliver triangle cannot be used
         maps = np.zeros_like(frames)
         maps[keep] = np.linalg.inv(frames[keep])
-        faces = np.concatenate(lists).astype(int) if lists else np.zeros(0, int)
-        return cls(normals, offsets, start, faces, tri[:, 0].copy(), maps)
+        return cls(normals, offsets, start, m.astype(int), tri[:, 0].copy(), maps)
 
     def face_at(self, p: np.ndarray) -> int:
         """The mesh face containing hull point ``p`` (object frame), -1 if none."""
