@@ -1,12 +1,14 @@
 """Candidate planning speed: accepted candidates per second per core, with the rejection breakdown.
 
     .venv/bin/python benchmarks/bench_candidates.py                # Barrett x bottle_050, SDH x bowl_022
+    .venv/bin/python benchmarks/bench_candidates.py --n 100 400 --repeat 5   # the README's figures
     .venv/bin/python benchmarks/bench_candidates.py --n 300 --pair parallel_jaw:lemon_003
     .venv/bin/python benchmarks/bench_candidates.py --pair barrett:bottle_050@/path/to/hand.yaml
 
-One process, one core: the figure is accepted candidates over the process's CPU
-seconds (rejected attempts included in the time), so it does not depend on what else
-the machine runs; wall seconds are printed beside it. Writes
+One process, one core (one BLAS thread): the figure is accepted candidates over the
+process's CPU seconds (rejected attempts and the planner's set-up included), so it
+does not depend on what else the machine runs. Timings vary by about 10 % from run to
+run on a shared machine: ``--repeat`` reports the median and the range. Writes
 ``benchmarks/results/candidates.md``.
 """
 
@@ -23,6 +25,8 @@ import platform  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -61,7 +65,10 @@ def bench(hand_name: str, obj_name: str, n: int, seed: int, sidecar: Path | None
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--pair", action="append", help="hand:object or hand:object@sidecar (repeatable)")
-    ap.add_argument("--n", type=int, default=200, help="accepted candidates per pair")
+    ap.add_argument("--n", type=int, nargs="+", default=[200],
+                    help="accepted candidates per pair; several values give a row each")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="runs per row; the table gives the median and the range (timings vary run to run)")
     ap.add_argument("--max-attempts", type=int, default=None)
     ap.add_argument("--seed", type=int, default=20190401)
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "candidates.md")
@@ -71,30 +78,38 @@ def main(argv=None) -> None:
     for spec in args.pair or ["barrett:bottle_050", "sdh:bowl_022"]:
         pair, _, sidecar = spec.partition("@")
         h, o = pair.split(":")
-        r = bench(h, o, args.n, args.seed, Path(sidecar) if sidecar else None, args.max_attempts)
-        rows.append(r)
-        print(f"{h} x {o}: {r['accepted']} accepted of {r['attempts']} attempts, "
-              f"{r['accepted_per_cpu_s']:.1f} accepted/s/core ({r['attempts_per_cpu_s']:.1f} attempts/s), "
-              f"cpu {r['cpu_s']:.1f} s, wall {r['wall_s']:.1f} s; rejections {r['rejections']}")
+        for n in args.n:
+            runs = [bench(h, o, n, args.seed, Path(sidecar) if sidecar else None, args.max_attempts)
+                    for _ in range(max(args.repeat, 1))]
+            rate = sorted(r["accepted_per_cpu_s"] for r in runs)
+            r = dict(runs[0], n=n, rate=float(np.median(rate)), rate_lo=rate[0], rate_hi=rate[-1],
+                     attempts_rate=float(np.median([x["attempts_per_cpu_s"] for x in runs])),
+                     cpu=float(np.median([x["cpu_s"] for x in runs])))
+            rows.append(r)
+            print(f"{h} x {o}, n={n}: {r['accepted']} accepted of {r['attempts']} attempts, "
+                  f"{r['rate']:.1f} accepted/s/core (range {r['rate_lo']:.1f}-{r['rate_hi']:.1f} over {len(runs)} "
+                  f"runs; {r['attempts_rate']:.1f} attempts/s), cpu {r['cpu']:.2f} s; rejections {r['rejections']}")
     lines = [
         "# Candidate planning speed",
         "",
         f"`{' '.join(['benchmarks/bench_candidates.py'] + argv)}` on {platform.processor() or platform.machine()}, "
-        f"Python {platform.python_version()}, one process. Accepted per second per core = accepted candidates / "
-        "process CPU seconds, rejected attempts included. Target: 100.",
+        f"Python {platform.python_version()}, one process, one BLAS thread. Accepted per second per core = "
+        "accepted candidates / process CPU seconds, rejected attempts and the planner's set-up included; median "
+        "and range over the repeated runs. Target: 100.",
         "",
-        "| hand | object | sidecar | accepted | attempts | accepted/s/core | attempts/s/core | cpu s | wall s |"
-        " contacts (n: count) |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| hand | object | sidecar | accepted | attempts | accepted/s/core (median, range) | attempts/s/core "
+        "| cpu s | contacts (n: count) |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         lines.append(f"| {r['hand']} | {r['object']} | {r['sidecar']} | {r['accepted']} | {r['attempts']} | "
-                     f"{r['accepted_per_cpu_s']:.1f} | {r['attempts_per_cpu_s']:.1f} | {r['cpu_s']:.1f} | "
-                     f"{r['wall_s']:.1f} | {r['contacts']} |")
-    lines += ["", "Rejections by reason:", "", "| hand | object | " + " | ".join(rows[0]["rejections"]) + " |",
-              "|---|---|" + "---|" * len(rows[0]["rejections"])]
+                     f"{r['rate']:.1f} ({r['rate_lo']:.1f}-{r['rate_hi']:.1f}) | {r['attempts_rate']:.1f} | "
+                     f"{r['cpu']:.2f} | {r['contacts']} |")
+    lines += ["", "Rejections by reason:", "", "| hand | object | accepted | " + " | ".join(rows[0]["rejections"])
+              + " |", "|---|---|---|" + "---|" * len(rows[0]["rejections"])]
     for r in rows:
-        lines.append(f"| {r['hand']} | {r['object']} | " + " | ".join(str(v) for v in r["rejections"].values()) + " |")
+        lines.append(f"| {r['hand']} | {r['object']} | {r['accepted']} | "
+                     + " | ".join(str(v) for v in r["rejections"].values()) + " |")
     lines += ["", "acceptance = accepted / attempts; accepted/s/core = attempts/s/core x acceptance. The attempt "
               "rate is the planner's speed; the acceptance is set by the hand and the object (how often the "
               "object fits into the open hand), see docs/candidates.md."]

@@ -16,7 +16,7 @@ from pathlib import Path
 HERE = Path(__file__).parent
 BENCHES = {
     "objects": [],
-    "candidates": [],
+    "candidates": ["--n", "100", "400", "--repeat", "5", "--max-attempts", "20000"],
     "metrics": [],
     "simulation": ["--candidates", "30", "--samples", "2"],
 }

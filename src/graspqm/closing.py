@@ -31,7 +31,8 @@ the object at all: every joint moves monotonically from its open value toward on
 limit, so a link's whole closing sweep lies in the convex hull of the link sampled
 over that box of joint values (plus a small bound for the arcs between samples). A
 link whose sweep hull stays clear of the object cannot touch it, whatever the
-strategy; a candidate that cannot reach two contacts needs no closing.
+strategy; a candidate that cannot reach two contacts needs no closing, and the
+closing does not measure the links that cannot reach (``close(..., reach=...)``).
 """
 
 from __future__ import annotations

@@ -15,6 +15,13 @@ inside, and one of its vertices tells which (ray parity, ``trimesh.Trimesh.conta
 All queries are in one common frame (the candidate sampler uses the palm frame): the
 object's pose in that frame is set with :meth:`ObjectCollider.set_pose`, each link's
 with :meth:`LinkGeometry.set_transform`.
+
+Cheap lower bounds come first (``ObjectCollider.distance(coarse=True)``): the object's
+convex hull through a GJK direction verified by a support gap (the box's when the
+object has no hull), exact where the hull's nearest point lies on a mesh face, and
+the BVH mesh only near the object elsewhere. :func:`kdop_sweep` bounds, for many
+translating links at once, the travel in which they can touch the object at all;
+:meth:`ObjectCollider.first_hits` casts rays.
 """
 
 from __future__ import annotations
