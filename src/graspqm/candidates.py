@@ -30,7 +30,7 @@ import pandas as pd
 from scipy.spatial.transform import Rotation
 
 from .closing import TOUCH_TOL, make_strategy
-from .collision import ObjectCollider, hand_geometry, kdop_sweep, penetration_depth
+from .collision import ObjectCollider, fibonacci_sphere, hand_geometry, kdop_sweep, penetration_depth
 from .io import write_parquet
 from .kinematics import fk
 from .rng import stream
@@ -121,15 +121,6 @@ class SamplerParams:
 
 # ----------------------------------------------------------------------------------
 # sampling
-
-
-def fibonacci_sphere(n: int) -> np.ndarray:
-    """``n`` evenly spread unit vectors (n, 3): the Fibonacci (golden-angle) lattice."""
-    i = np.arange(n) + 0.5
-    z = 1.0 - 2.0 * i / n
-    r = np.sqrt(np.clip(1.0 - z * z, 0.0, None))
-    phi = np.pi * (3.0 - np.sqrt(5.0)) * i
-    return np.column_stack((r * np.cos(phi), r * np.sin(phi), z))
 
 
 def sample_surface(mesh, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
@@ -352,13 +343,36 @@ class CandidateSampler:
                     break
         return out
 
-    def _vertices(self, frames: dict, T: np.ndarray | None = None) -> np.ndarray:
-        """Hand hull vertices (b, v, 3) in the palm frame, or mapped by ``T`` (b, 4, 4)."""
+    def _vertices(self, frames: dict) -> np.ndarray:
+        """Hand hull vertices (b, v, 3) in the palm frame."""
         out = []
         for ln in self.links:
-            F = frames[ln] if T is None else T @ frames[ln]
+            F = frames[ln]
             out.append(self.geometry[ln].vertices @ np.swapaxes(F[:, :3, :3], 1, 2) + F[:, None, :3, 3])
         return np.concatenate(out, axis=1)
+
+    def _lines(self, draw: "_Draw", R: np.ndarray, frames: dict):
+        """Where each attempt's approach starts and how far it may go.
+
+        The start is where every hand point is beyond the object's bounding sphere (no
+        collision possible) and at least a standoff back; the approach stops once the
+        hand has passed the object.
+
+        Returns
+        -------
+        x0 : (b, 3) the palm's start, object frame
+        s0 : (b,) its distance back from the line's point
+        travel : (b,) the longest approach
+        v0 : (b, v, 3) the open hand's hull vertices at the start, object frame
+        """
+        V = self._vertices(frames)  # (b, v, 3) open hand, palm frame
+        z = V @ self.axis  # (b, v): extent along the approach
+        along = np.sum((draw.point - self.com) * draw.approach, axis=1)
+        s0 = along + self.rho + z.max(axis=1) + self.params.standoff + 0.01
+        x0 = draw.point - s0[:, None] * draw.approach
+        travel = s0 - along + self.rho - z.min(axis=1)
+        v0 = np.einsum("bij,bvj->bvi", R, V) + x0[:, None]
+        return x0, s0, travel, v0
 
     def _lowest(self, frames: dict, T: np.ndarray, normals: np.ndarray) -> np.ndarray:
         """Lowest hand point along each of ``normals`` (p, 3), with the palm at ``T``
@@ -469,16 +483,7 @@ class CandidateSampler:
         R = palm_rotations(draw.approach, draw.roll, self.axis)
         q_open = self.q_open(draw.preshape)
         frames = fk(self.hand, q_open)
-        V = self._vertices(frames)  # (b, v, 3) open hand, palm frame
-        z = V @ self.axis  # (b, v): extent along the approach
-        reach, back = z.max(axis=1), z.min(axis=1)
-        # Start where every hand point is beyond the object's bounding sphere (no collision
-        # possible) and at least a standoff back; stop once the hand has passed the object.
-        along = np.sum((draw.point - self.com) * draw.approach, axis=1)
-        s0 = along + self.rho + reach + p.standoff + 0.01
-        x0 = draw.point - s0[:, None] * draw.approach
-        travel = s0 - along + self.rho - back
-        v0 = np.einsum("bij,bvj->bvi", R, V) + x0[:, None]  # (b, v, 3) at travel 0, object frame
+        x0, s0, travel, v0 = self._lines(draw, R, frames)
         # No link can touch the object outside the travel window where its k-DOP meets the
         # object's: the approach starts at the first, and a line with none misses the object.
         enter, leave = self._kdop_windows(v0, draw.approach)

@@ -252,10 +252,10 @@ class ClosingStrategy:
                 s = sw.get(ln)
                 if s is None:
                     continue
-                # a boolean overlap test stops at the first crossing pair: far cheaper than a
-                # distance between two BVHs, and most sweeps that reach the object cross it
                 if collider.apart(s, s.margin + tol):
                     continue  # a cheap lower bound already keeps it out of reach
+                # a boolean overlap test stops at the first crossing pair: far cheaper than a
+                # distance between two BVHs, and most sweeps that reach the object cross it
                 if collider.crosses_surface(s) or collider.min_distance([s]) <= s.margin + tol:
                     out[c, j] = True
                 elif len(s.equations) and np.all(s.equations[:, :3] @ inside_probe + s.equations[:, 3] <= 0):
@@ -346,7 +346,7 @@ class ClosingStrategy:
             active.append((ch.rates != 0) & (room > 1e-12))
         offsets = np.cumsum([0] + [len(ch.links) for ch in self.chains])
         touched = np.zeros((g, offsets[-1]), dtype=bool)
-        self._reach = np.ones((g, offsets[-1]), dtype=bool) if reach is None else np.asarray(reach, dtype=bool)
+        reach = np.ones((g, offsets[-1]), dtype=bool) if reach is None else np.asarray(reach, dtype=bool)
         iterations = np.zeros(g, dtype=int)
         # Last conservative state of a finger whose last step was a guess: (q of its joints, distances).
         saved: dict[tuple[int, int], tuple[np.ndarray, np.ndarray]] = {}
@@ -360,16 +360,18 @@ class ClosingStrategy:
                 collider.set_pose(object_poses[c])
                 for f, ch in enumerate(self.chains):
                     if active[f][c].any():
-                        self._advance(c, f, ch, r, frames, q, active, touched, offsets, saved, collider)
+                        self._advance(c, f, ch, r, frames, q, active, touched, offsets, saved, collider,
+                                      reach[c, offsets[f]:offsets[f + 1]])
         return ClosingResult(q, iterations, touched)
 
-    def _advance(self, c, f, ch, r, frames, q, active, touched, offsets, saved, collider) -> None:
-        """One round for finger ``f`` of candidate ``c``: measure, detect touches, step."""
+    def _advance(self, c, f, ch, r, frames, q, active, touched, offsets, saved, collider, reach) -> None:
+        """One round for finger ``f`` of candidate ``c``: measure (the links in ``reach``),
+        detect touches, step."""
         act = active[f][c]
         n_l = len(ch.links)
         dist = np.full(n_l, np.inf)
         normal_speed = np.zeros(n_l)  # speed of each link's nearest point toward the object
-        measured = ch.moves[:, act].any(axis=1) & self._reach[c, offsets[f]:offsets[f] + n_l]
+        measured = ch.moves[:, act].any(axis=1) & reach
         for k in np.flatnonzero(measured):
             geo = self.geometry.get(ch.links[k])
             if geo is None:
@@ -476,9 +478,8 @@ class ParallelJaw(ClosingStrategy):
 
     name = "parallel_jaw"
 
-    def on_touch(self, chain: Chain, k: int, active: np.ndarray) -> np.ndarray:
-        # A pad is one link on one joint: the other pad is another finger and goes on.
-        return active & ~chain.moves[k]
+    # on_touch: the default. A pad is one link on one joint: the other pad is another
+    # finger and goes on.
 
 
 STRATEGIES: dict[str, type[ClosingStrategy]] = {

@@ -237,13 +237,19 @@ class _HullOnMesh:
         return int(cand[np.argmax(inside)]) if inside.any() else -1
 
 
-def kdop_axes(n: int = 32) -> np.ndarray:
-    """``n`` directions spread over a hemisphere (n, 3): with both signs, the 2n face normals of a k-DOP."""
+def fibonacci_sphere(n: int) -> np.ndarray:
+    """``n`` evenly spread unit vectors (n, 3): the Fibonacci (golden-angle) lattice."""
     i = np.arange(n) + 0.5
-    z = 1.0 - i / n  # golden-angle lattice on z in (0, 1]
+    z = 1.0 - 2.0 * i / n
     r = np.sqrt(np.clip(1.0 - z * z, 0.0, None))
     phi = np.pi * (3.0 - np.sqrt(5.0)) * i
     return np.column_stack((r * np.cos(phi), r * np.sin(phi), z))
+
+
+def kdop_axes(n: int = 32) -> np.ndarray:
+    """``n`` directions spread over a hemisphere (n, 3): with both signs, the 2n face normals
+    of a k-DOP. The upper half (z > 0) of a 2n-point Fibonacci lattice."""
+    return fibonacci_sphere(2 * n)[:n]
 
 
 def kdop_sweep(lo: np.ndarray, hi: np.ndarray, rate: np.ndarray, fixed_lo: np.ndarray,
@@ -351,7 +357,7 @@ class ObjectCollider:
     def set_pose(self, T: np.ndarray) -> None:
         """Place the object: ``T`` (4, 4) object frame -> query frame."""
         self.pose = np.asarray(T, dtype=float)
-        self._placed_box = self._placed_hull = None  # vertices in the query frame, made when first asked
+        self._placed_targets: dict[str, np.ndarray] = {}  # vertices in the query frame, made when first asked
         tf = fcl.Transform(self.pose[:3, :3], self.pose[:3, 3])
         self.object.setTransform(tf)
         if self.hull is not None:
@@ -379,13 +385,13 @@ class ObjectCollider:
 
     def lower_bound(self, link: LinkGeometry) -> Proximity:
         """A lower bound of the link's distance from the object through its oriented bounding box (m)."""
-        return self._support_bound(self.box, self._box_vertices, link)
+        return self._support_bound("box", self.box, self._box_vertices, link)
 
     def hull_bound(self, link: LinkGeometry) -> Proximity:
         """A lower bound of the link's distance from the object through its convex hull (m; 0 inside the hull)."""
-        return self._support_bound(self.hull, self._hull_vertices, link)
+        return self._support_bound("hull", self.hull, self._hull_vertices, link)
 
-    def _support_bound(self, target, target_vertices: np.ndarray, link) -> Proximity:
+    def _support_bound(self, name: str, target, target_vertices: np.ndarray, link) -> Proximity:
         """Distance from ``link`` to a convex ``target`` containing the object, verified to be a lower bound.
 
         fcl's GJK may stop early and overestimate (by up to 10 mm on hulls of hundreds
@@ -394,7 +400,8 @@ class ObjectCollider:
         target's supports along n is a true lower bound (a projection never lengthens a
         distance), and equals the distance when GJK converged (within 0.2 mm in 99.9 % of
         our hull tests). A few microseconds of GJK and two small products, against
-        20-150 us for the mesh. ``target_vertices``: the target's vertices, object frame.
+        20-150 us for the mesh. ``target_vertices``: the target's vertices, object frame,
+        placed in the query frame once per pose (cached under ``name``).
         """
         best_d, best_res = np.inf, None
         for o in getattr(link, "convex", None) or link.objects:
@@ -412,13 +419,9 @@ class ObjectCollider:
         if norm <= 0.0:
             return Proximity(0.0, _NAN3, _NAN3, -1)
         # the supports along n of both vertex sets, in the query frame
-        placed = self._placed_box if target is self.box else self._placed_hull
+        placed = self._placed_targets.get(name)
         if placed is None:
-            placed = target_vertices @ self.pose[:3, :3].T + self.pose[:3, 3]
-            if target is self.box:
-                self._placed_box = placed
-            else:
-                self._placed_hull = placed
+            placed = self._placed_targets[name] = target_vertices @ self.pose[:3, :3].T + self.pose[:3, 3]
         gap = (float((_placed(link) @ n).min()) - float((placed @ n).max())) / norm
         return Proximity(min(max(gap, 0.0), best_d), p_obj, p_link, -1)
 

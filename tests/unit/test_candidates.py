@@ -340,13 +340,8 @@ def test_the_kdop_windows_and_hull_answers_find_the_same_first_touch(hands, hand
     draw = _draw(stream(7, "test"), sampler.mesh, sampler.com, sampler.rho, p, sampler.pre_combos, 48)
     R = palm_rotations(draw.approach, draw.roll, sampler.axis)
     frames = fk(sampler.hand, sampler.q_open(draw.preshape))
-    V = sampler._vertices(frames)
-    z = V @ sampler.axis
-    along = np.sum((draw.point - sampler.com) * draw.approach, axis=1)
-    s0 = along + sampler.rho + z.max(axis=1) + p.standoff + 0.01
-    x0 = draw.point - s0[:, None] * draw.approach
-    travel = s0 - along + sampler.rho - z.min(axis=1)
-    enter, leave = sampler._kdop_windows(np.einsum("bij,bvj->bvi", R, V) + x0[:, None], draw.approach)
+    x0, _, travel, v0 = sampler._lines(draw, R, frames)
+    enter, leave = sampler._kdop_windows(v0, draw.approach)
     fast = [sampler._approach(R[b], x0[b], travel[b], frames, b, window=(enter[b], leave[b])) for b in range(48)]
     hull, sampler.collider.hull = sampler.collider.hull, None
     plain = [sampler._approach(R[b], x0[b], travel[b], frames, b) for b in range(48)]

@@ -80,7 +80,7 @@ class _Run:
         self.w, self.t, self.pr = world, trial, world.protocol
         self.lift_height = lift_height
         self.failure: tuple[str, str] | None = None  # (mode, phase) of the first failure
-        self.phase = self.w.phase = "settle"
+        self.phase = "settle"
         self.tick_dt = self.pr.control_every * self.pr.dt
         self.no_contact_time = 0.0  # s without hand-object contact (lift and hold)
         self.completed = False  # the hold ran to its end
@@ -154,9 +154,18 @@ class _Run:
             dq = (0.0, 0.0, 0.0, 1.0)
         return p.multiplyTransforms(pos, orn, tuple(noise[:3]), dq)
 
+    @property
+    def phase(self) -> str:
+        """The protocol step under way, kept on the world (an observer of it reads it there)."""
+        return self.w.phase
+
+    @phase.setter
+    def phase(self, name: str) -> None:
+        self.w.phase = name
+
     def approach(self) -> None:
         w, t, pr = self.w, self.t, self.pr
-        self.phase = self.w.phase = "approach"
+        self.phase = "approach"
         pos, orn = self.grasp_pose()
         axis = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3) @ np.asarray(w.hand_model.approach_axis)
         pos = np.asarray(pos)
@@ -185,7 +194,7 @@ class _Run:
 
     def close(self) -> None:
         w, pr = self.w, self.pr
-        self.phase = self.w.phase = "close"
+        self.phase = "close"
         ctl = make_closing(w.hand_model, w.caps, pr.close_speed_scale)
         targets = ctl.start(np.asarray(self.t.q_open, dtype=float))
         touching: frozenset = frozenset()
@@ -203,7 +212,7 @@ class _Run:
         self.closed = ctl.done
         q, _ = w.joint_states()
         w.set_motors(ctl.hold_targets(q, pr.hold_inside, pr.hold_inside_m, w.prismatic))
-        self.phase = self.w.phase = "squeeze"
+        self.phase = "squeeze"
         for _ in range(self.ticks(pr.squeeze_seconds)):
             w.step(pr.control_every)
             self._check_topple()
@@ -229,7 +238,7 @@ class _Run:
 
     def lift(self) -> None:
         w, pr = self.w, self.pr
-        self.phase = self.w.phase = "lift"
+        self.phase = "lift"
         start = np.asarray(w.palm_pose()[0])
         orn = self.grasp_orn
         h = self.lift_height
@@ -245,7 +254,7 @@ class _Run:
             self.fail("not_lifted")
 
     def hold(self) -> None:
-        self.phase = self.w.phase = "hold"
+        self.phase = "hold"
         pr = self.pr
         # the hand is still: nothing to command, so the object is checked every other tick
         every = 2 * pr.control_every
