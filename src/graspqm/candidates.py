@@ -284,9 +284,15 @@ class CandidateSampler:
                               if finger_of[a] != finger_of[b]]
         self.pre_combos, self.preshapes_dropped = self._preshape_combos()
         self._z_front = self._palm_front()
-        # where each link's hull vertices start in _vertices' concatenation
+        # _vertices concatenates the links' hull vertices by size, so that the k-DOP windows
+        # reduce each group of equal-sized links in one call: (link columns, start, links, size)
         sizes = [len(self.geometry[ln].vertices) for ln in self.links]
-        self._link_starts = np.cumsum([0] + sizes[:-1])[np.asarray(sizes) > 0]
+        self._vertex_order = sorted(range(len(self.links)), key=lambda k: sizes[k])
+        self._dop_groups, start = [], 0
+        for m in sorted(set(sizes) - {0}):
+            cols = [k for k in self._vertex_order if sizes[k] == m]
+            self._dop_groups.append((cols, start, len(cols), m))
+            start += len(cols) * m
 
     # -- helpers ---------------------------------------------------------------------
     def q_open(self, pre: np.ndarray) -> np.ndarray:
@@ -344,9 +350,9 @@ class CandidateSampler:
         return out
 
     def _vertices(self, frames: dict) -> np.ndarray:
-        """Hand hull vertices (b, v, 3) in the palm frame."""
+        """Hand hull vertices (b, v, 3) in the palm frame, links in :attr:`_vertex_order`."""
         out = []
-        for ln in self.links:
+        for ln in (self.links[k] for k in self._vertex_order):
             F = frames[ln]
             out.append(self.geometry[ln].vertices @ np.swapaxes(F[:, :3, :3], 1, 2) + F[:, None, :3, 3])
         return np.concatenate(out, axis=1)
@@ -363,7 +369,8 @@ class CandidateSampler:
         x0 : (b, 3) the palm's start, object frame
         s0 : (b,) its distance back from the line's point
         travel : (b,) the longest approach
-        v0 : (b, v, 3) the open hand's hull vertices at the start, object frame
+        V : (b, v, 3) the open hand's hull vertices, palm frame (:meth:`_vertices`); at the
+            start, in the object frame, they are ``R V + x0``
         """
         V = self._vertices(frames)  # (b, v, 3) open hand, palm frame
         z = V @ self.axis  # (b, v): extent along the approach
@@ -371,8 +378,7 @@ class CandidateSampler:
         s0 = along + self.rho + z.max(axis=1) + self.params.standoff + 0.01
         x0 = draw.point - s0[:, None] * draw.approach
         travel = s0 - along + self.rho - z.min(axis=1)
-        v0 = np.einsum("bij,bvj->bvi", R, V) + x0[:, None]
-        return x0, s0, travel, v0
+        return x0, s0, travel, V
 
     def _lowest(self, frames: dict, T: np.ndarray, normals: np.ndarray) -> np.ndarray:
         """Lowest hand point along each of ``normals`` (p, 3), with the palm at ``T``
@@ -385,24 +391,33 @@ class CandidateSampler:
             low = np.minimum(low, (self.geometry[ln].vertices @ W).min(axis=1) + M[:, :3, 3] @ normals.T)
         return low
 
-    def _kdop_windows(self, v0: np.ndarray, approach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _kdop_windows(self, V: np.ndarray, R: np.ndarray, x0: np.ndarray,
+                      approach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per attempt and link, the travel window outside which the link cannot touch the object.
 
-        Each link's hull vertices ``v0`` (b, v, 3; object frame, travel 0) projected on the
-        object's k-DOP axes give the link's k-DOP; :func:`graspqm.collision.kdop_sweep`
-        tells where it can meet the object's along the approach line.
+        Each link's hull vertices at the start (``R V + x0``; V (b, v, 3) palm frame from
+        :meth:`_lines`) projected on the object's k-DOP axes give the link's k-DOP;
+        :func:`graspqm.collision.kdop_sweep` tells where it can meet the object's along
+        the approach line. The rotated part of the projection is done in float32 (it is
+        half the memory traffic of this, the planner's widest array) and padded by 1 um,
+        far above float32's rounding at hand sizes, so the windows stay conservative.
 
         Returns
         -------
         enter, leave : (b, links) float; enter = inf where the link never can.
         """
         C = self.collider
-        P = v0 @ C.dop_axes.T  # (b, v, A)
-        ends = list(self._link_starts[1:]) + [P.shape[1]]
-        lo = np.stack([P[:, a:e].min(axis=1) for a, e in zip(self._link_starts, ends)], axis=1)  # (b, links, A)
-        hi = np.stack([P[:, a:e].max(axis=1) for a, e in zip(self._link_starts, ends)], axis=1)
+        b, A = len(V), len(C.dop_axes)
+        W = (np.swapaxes(R, 1, 2) @ C.dop_axes.T).astype(np.float32)  # (b, 3, A): the axes in the palm frame
+        P = V.astype(np.float32) @ W  # (b, v, A)
+        lo = np.full((b, len(self.links), A), np.inf)
+        hi = np.full((b, len(self.links), A), -np.inf)
+        for cols, start, n, m in self._dop_groups:
+            block = P[:, start:start + n * m].reshape(b, n, m, A)
+            lo[:, cols], hi[:, cols] = block.min(axis=2), block.max(axis=2)
+        offset = (x0 @ C.dop_axes.T)[:, None]
         rate = (approach @ C.dop_axes.T)[:, None, :]
-        enter, leave = kdop_sweep(lo, hi, rate, C.dop_lo, C.dop_hi)
+        enter, leave = kdop_sweep(lo + (offset - 1e-6), hi + (offset + 1e-6), rate, C.dop_lo, C.dop_hi)
         never = (enter > leave) | (leave < 0)
         return np.where(never, np.inf, enter), np.where(never, -np.inf, leave)
 
@@ -483,10 +498,10 @@ class CandidateSampler:
         R = palm_rotations(draw.approach, draw.roll, self.axis)
         q_open = self.q_open(draw.preshape)
         frames = fk(self.hand, q_open)
-        x0, s0, travel, v0 = self._lines(draw, R, frames)
+        x0, s0, travel, V = self._lines(draw, R, frames)
         # No link can touch the object outside the travel window where its k-DOP meets the
         # object's: the approach starts at the first, and a line with none misses the object.
-        enter, leave = self._kdop_windows(v0, draw.approach)
+        enter, leave = self._kdop_windows(V, R, x0, draw.approach)
         first = enter.min(axis=1)
         missed = ~(first <= travel)
         outcome[missed] = "missed_object"
@@ -495,7 +510,7 @@ class CandidateSampler:
             # Exact pre-approach feasibility: the lines on which no grasp position can let the
             # open hand clear the table in any stable pose need no approach; the others stop
             # their approach once past the last position that could.
-            cap = self._feasible_cap(v0, draw, s0, first)
+            cap = self._feasible_cap(V, R, x0, draw, s0, first)
             outcome[(cap < 0) & ~missed] = "infeasible_in_every_pose"
         else:
             cap = np.full(nb, np.inf)
@@ -529,8 +544,8 @@ class CandidateSampler:
         # than two such links the candidate is rejected before closing (exact, see
         # ClosingStrategy.reachable; it only saves the closing of hopeless candidates).
         fo = {ln: frames[ln][idx] for ln in self.links}
-        reach = self.strategy.reachable(q_open[idx], _inverse(T_op), self.collider, self._reach_tol)
-        few0 = self.reachable_contacts(T_op, q_open[idx], fo, reach) < 2
+        count, reach = self.reachable_contacts(T_op, q_open[idx], fo)
+        few0 = count < 2
         outcome[idx[few0]] = "too_few_contacts"
         idx, x_grasp, T_op, reach = idx[~few0], x_grasp[~few0], T_op[~few0], reach[~few0]
         if idx.size == 0:
@@ -584,29 +599,43 @@ class CandidateSampler:
         return max(self.params.contact_tol, self.params.touch_tol) + 1e-6
 
     def reachable_contacts(self, T_op: np.ndarray, q_open: np.ndarray, frames_open: dict,
-                           reach: np.ndarray | None = None) -> np.ndarray:
-        """How many contact links could touch the object at the end of closing: (k,) int.
+                           need: int = 2) -> tuple[np.ndarray, np.ndarray]:
+        """How many contact links could touch the object at the end of closing.
 
         Finger links whose closing sweep reaches the object, plus the other contact links
         (the palm) already within the contact tolerance: they do not move while closing.
-        An upper bound of the contact count (one contact per link after merging).
-        ``reach``: the finger links' :meth:`ClosingStrategy.reachable`, if already known.
+        An upper bound of the contact count (one contact per link after merging), exact
+        where it is at least ``need``; below, it may count links the cheap tests could
+        not rule out (see :meth:`ClosingStrategy.reachable`), still below ``need``.
+
+        Returns
+        -------
+        count : (k,) int
+        reach : (k, len(strategy.link_order)) bool
+            The finger links' :meth:`ClosingStrategy.reachable`, for ``close(reach=)``.
         """
         tol = self._reach_tol
-        T_po = _inverse(np.asarray(T_op, dtype=float).reshape(-1, 4, 4))
+        T_op = np.asarray(T_op, dtype=float).reshape(-1, 4, 4)
+        T_po = _inverse(T_op)
         order = self.strategy.link_order
-        if reach is None:
-            reach = self.strategy.reachable(q_open, T_po, self.collider, tol)
-        fingers = reach[:, [j for j, ln in enumerate(order) if ln in self.contact_links]]
-        count = fingers.sum(axis=1)
         static = [ln for ln in self.contact_links if ln not in order]
-        for r in range(len(T_po)):
+        count = np.zeros(len(T_op), dtype=int)
+        far = np.zeros((len(T_po), len(static)), dtype=bool)
+        for i, ln in enumerate(static):  # the k-DOP gap first, for all candidates at once
+            M = T_op @ frames_open[ln]
+            pts = np.einsum("kij,vj->kvi", M[:, :3, :3], self.geometry[ln].vertices) + M[:, None, :3, 3]
+            far[:, i] = self.collider.kdop_gap(pts) > tol
+        for r in np.flatnonzero(~far.all(axis=1)):
             self.collider.set_pose(T_po[r])
-            for ln in static:
+            for i, ln in enumerate(static):
+                if far[r, i]:
+                    continue
                 geo = self.geometry[ln]
                 geo.set_transform(frames_open[ln][r])
                 count[r] += not self.collider.apart(geo, tol) and self.collider.min_distance([geo]) <= tol
-        return count
+        counted = np.array([ln in self.contact_links for ln in order], dtype=bool)
+        reach = self.strategy.reachable(q_open, T_po, self.collider, tol, need=need - count, counted=counted)
+        return count + reach[:, counted].sum(axis=1), reach
 
     def grasp(self, T_op: np.ndarray, q_open: np.ndarray, reach: np.ndarray | None = None) -> "GraspResult":
         """Close the hand at given palm poses and read the contacts (no approach, no sampling).
@@ -663,7 +692,8 @@ class CandidateSampler:
                 contacts.append((np.zeros((0, 3)), np.zeros((0, 3)), []))
         return GraspResult(closed.q, contacts, deep | inside, frames_f)
 
-    def _feasible_cap(self, v0: np.ndarray, draw: "_Draw", s0: np.ndarray, first: np.ndarray) -> np.ndarray:
+    def _feasible_cap(self, V: np.ndarray, R: np.ndarray, x0: np.ndarray, draw: "_Draw", s0: np.ndarray,
+                      first: np.ndarray) -> np.ndarray:
         """Per attempt, the largest approach travel (m) at whose first touch the open hand
         could clear the table in some stable pose; -inf where no travel can.
 
@@ -677,15 +707,18 @@ class CandidateSampler:
         the grasp's possible range is out; the cap is the largest hi_s + backoff over the
         poses left (a first touch farther on leaves every one out).
         """
-        nb = len(v0)
+        nb = len(V)
         if not self.poses:
             return np.full(nb, -np.inf)
         c, standoff = self.params.table_clearance, self.params.standoff
         a = draw.approach
+        up = np.array([T[2, :3] for T in self.poses])  # (poses, 3) table normals, object frame
+        # each hand vertex's height at t = 0 (R V + x0 on the normal), lowest over the hand
+        low = (V @ (np.swapaxes(R, 1, 2) @ up.T)).min(axis=1) + x0 @ up.T  # (b, poses)
         lo, hi = [], []
-        for T in self.poses:
+        for i, T in enumerate(self.poses):
             n, d = T[2, :3], T[2, 3]
-            worst = (v0 @ n + d - c).min(axis=1)  # lowest clearance at t = 0
+            worst = low[:, i] + d - c  # lowest clearance at t = 0
             rate = a @ n  # the hand rises (> 0) or sinks (< 0) as it moves in
             with np.errstate(divide="ignore", invalid="ignore"):
                 lo.append(np.where(rate > 0, -worst / rate + standoff,

@@ -37,6 +37,7 @@ closing does not measure the links that cannot reach (``close(..., reach=...)``)
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import fcl
@@ -126,6 +127,23 @@ class ClosingResult:
     touched: np.ndarray
 
 
+@dataclass
+class _StepPlan:
+    """What one round of a finger needs for one set of active joints (cached per set):
+    the active joints (positions in the chain, columns of q, signed rates, limits), the
+    links they move, each link's speed bound (sum of lever arm x |rate|, at least 1e-12),
+    and per link the active joints that move it (chain position)."""
+
+    joints: list
+    columns: list
+    rates: list
+    lower: list
+    upper: list
+    links: list
+    bounds: list
+    movers: list
+
+
 def _ancestor_joints(hand, link: str) -> list:
     by_child = {j.child: j for j in hand.urdf.joints}
     chain = []
@@ -160,6 +178,8 @@ class ClosingStrategy:
         self.chains = [self._chain(f) for f in hand.fingers.values()]
         self.link_order = [ln for ch in self.chains for ln in ch.links]
         self._sweeps: dict[bytes, dict[str, Sweep]] = {}
+        self._stacks: dict[bytes, tuple] = {}
+        self._plans: dict[tuple, _StepPlan] = {}
 
     # --- what the closing can reach ------------------------------------------------
     def sweeps(self, q_open: np.ndarray) -> dict[str, Sweep]:
@@ -222,7 +242,7 @@ class ClosingStrategy:
         return out
 
     def reachable(self, q_open: np.ndarray, object_poses: np.ndarray, collider: ObjectCollider,
-                  tol: float) -> np.ndarray:
+                  tol: float, need: np.ndarray | None = None, counted: np.ndarray | None = None) -> np.ndarray:
         """Which finger links could come within ``tol`` of the object while closing.
 
         Parameters
@@ -233,6 +253,11 @@ class ClosingStrategy:
         collider : ObjectCollider
         tol : float
             m; a link this close at the end counts as in contact.
+        need, counted : (g,) int and (len(link_order),) bool, optional
+            A candidate is of use only with at least ``need`` reachable ``counted`` links.
+            Where the cheap tests (k-DOP, hull bound) already leave fewer, its exact
+            tests are skipped and its row is the cheap tests' answer: a superset of the
+            exact one, with fewer than ``need`` counted links all the same.
 
         Returns
         -------
@@ -241,19 +266,25 @@ class ClosingStrategy:
             ``tol`` from the object and does not contain it: that link cannot touch.
         """
         q_open = np.asarray(q_open, dtype=float).reshape(-1, self.hand.n_q)
+        object_poses = np.asarray(object_poses, dtype=float).reshape(-1, 4, 4)
         out = np.zeros((len(q_open), len(self.link_order)), dtype=bool)
+        counted = np.ones(len(self.link_order), dtype=bool) if counted is None else np.asarray(counted, bool)
+        far = self._kdop_far(q_open, object_poses, collider, tol)
         probe = np.asarray(collider.mesh.vertices[0], dtype=float)
-        for c in range(len(q_open)):
+        for c in np.flatnonzero(~far.all(axis=1)):
             T = object_poses[c]
             collider.set_pose(T)
             sw = self.sweeps(q_open[c])
+            # a cheap lower bound first: it keeps most of the links near the object out of reach
+            maybe = [j for j, ln in enumerate(self.link_order)
+                     if not far[c, j] and sw.get(ln) is not None
+                     and not collider.apart(sw[ln], sw[ln].margin + tol)]
+            if need is not None and counted[maybe].sum() < need[c]:
+                out[c, maybe] = True
+                continue
             inside_probe = T[:3, :3] @ probe + T[:3, 3]
-            for j, ln in enumerate(self.link_order):
-                s = sw.get(ln)
-                if s is None:
-                    continue
-                if collider.apart(s, s.margin + tol):
-                    continue  # a cheap lower bound already keeps it out of reach
+            for j in maybe:
+                s = sw[self.link_order[j]]
                 # a boolean overlap test stops at the first crossing pair: far cheaper than a
                 # distance between two BVHs, and most sweeps that reach the object cross it
                 if collider.crosses_surface(s) or collider.min_distance([s]) <= s.margin + tol:
@@ -261,6 +292,54 @@ class ClosingStrategy:
                 elif len(s.equations) and np.all(s.equations[:, :3] @ inside_probe + s.equations[:, 3] <= 0):
                     out[c, j] = True  # the object lies wholly inside the sweep
         return out
+
+    def _kdop_far(self, q_open: np.ndarray, object_poses: np.ndarray, collider: ObjectCollider,
+                  tol: float) -> np.ndarray:
+        """(g, len(link_order)) bool: True where the sweep's k-DOP alone keeps it more than
+        its margin + ``tol`` from the object (:meth:`ObjectCollider.kdop_gap`), for all
+        candidates sharing an open configuration at once; the k-DOP of the sweep's
+        bounding sphere first (one point per link). It decides about four in five of the
+        links the exact test would otherwise query one by one."""
+        far = np.zeros((len(q_open), len(self.link_order)), dtype=bool)
+        R = np.swapaxes(object_poses[:, :3, :3], 1, 2)  # palm -> object
+        x = -np.einsum("cij,cj->ci", R, object_poses[:, :3, 3])
+        keys = [np.round(q, 9).tobytes() for q in q_open]
+        for key in dict.fromkeys(keys):
+            cs = np.array([c for c, k in enumerate(keys) if k == key])
+            V, margin, has, centre, radius = self._sweep_stack(q_open[cs[0]])
+            if not has.any():
+                continue
+            limit = margin + tol
+            ball = collider.kdop_gap((np.einsum("cij,lj->cli", R[cs], centre) + x[cs, None])[:, :, None])
+            out = (ball - radius > limit) & has
+            c_near, j_near = np.nonzero(~out & has)
+            if c_near.size:
+                pts = np.einsum("nij,nvj->nvi", R[cs][c_near], V[j_near]) + x[cs][c_near][:, None]
+                out[c_near, j_near] = collider.kdop_gap(pts) > limit[j_near]
+            far[cs] = out
+        return far
+
+    def _sweep_stack(self, q_open: np.ndarray):
+        """The sweeps' hull vertices of every link of :attr:`link_order` in one array
+        (links, v, 3; padded with a repeated vertex), their margins, which links have a
+        hull, and each hull's bounding sphere (centre, radius): cached per open
+        configuration, with :meth:`sweeps`."""
+        key = np.round(q_open, 9).tobytes()
+        st = self._stacks.get(key)
+        if st is None:
+            sw = self.sweeps(q_open)
+            verts = [getattr(sw.get(ln), "vertices", None) for ln in self.link_order]
+            has = np.array([v is not None and len(v) > 0 for v in verts])
+            V = np.zeros((len(verts), max([len(v) for v, h in zip(verts, has) if h], default=1), 3))
+            margin = np.zeros(len(verts))
+            for j, v in enumerate(verts):
+                if has[j]:
+                    V[j] = v[np.minimum(np.arange(V.shape[1]), len(v) - 1)]
+                    margin[j] = sw[self.link_order[j]].margin
+            centre = 0.5 * (V.min(axis=1) + V.max(axis=1))
+            radius = np.linalg.norm(V - centre[:, None], axis=2).max(axis=1) * (1 + 1e-9) + 1e-12
+            st = self._stacks[key] = (V, margin, has, centre, radius)
+        return st
 
     # --- what a subclass decides ------------------------------------------------
     def joint_rates(self, finger) -> np.ndarray:
@@ -364,15 +443,30 @@ class ClosingStrategy:
                                       reach[c, offsets[f]:offsets[f + 1]])
         return ClosingResult(q, iterations, touched)
 
+    def _plan(self, f: int, ch: Chain, act: np.ndarray) -> _StepPlan:
+        key = (f, act.tobytes())
+        plan = self._plans.get(key)
+        if plan is None:
+            links = np.flatnonzero(ch.moves[:, act].any(axis=1))
+            bounds = np.maximum(ch.lever[links][:, act] @ np.abs(ch.rates[act]), 1e-12)
+            plan = self._plans[key] = _StepPlan(
+                np.flatnonzero(act).tolist(), ch.q_index[act].tolist(), ch.rates[act].tolist(),
+                ch.lower[act].tolist(), ch.upper[act].tolist(), links.tolist(), bounds.tolist(),
+                [np.flatnonzero(act & ch.moves[k]).tolist() for k in range(len(ch.links))])
+        return plan
+
     def _advance(self, c, f, ch, r, frames, q, active, touched, offsets, saved, collider, reach) -> None:
         """One round for finger ``f`` of candidate ``c``: measure (the links in ``reach``),
-        detect touches, step."""
+        detect touches, step. Scalar Python on purpose: a finger has two or three joints
+        and links, where numpy's per-call cost would dominate."""
         act = active[f][c]
+        plan = now = self._plan(f, ch, act)
         n_l = len(ch.links)
         dist = np.full(n_l, np.inf)
         normal_speed = np.zeros(n_l)  # speed of each link's nearest point toward the object
-        measured = ch.moves[:, act].any(axis=1) & reach
-        for k in np.flatnonzero(measured):
+        for k in plan.links:
+            if not reach[k]:
+                continue
             geo = self.geometry.get(ch.links[k])
             if geo is None:
                 continue
@@ -389,22 +483,24 @@ class ClosingStrategy:
                 dist[k] = 0.0  # cannot happen from a conservative state; stop the link here
             else:
                 dist[k] = prox.distance
-                if np.all(np.isfinite(prox.link_point)) and prox.distance > 0:
+                if prox.distance > 0 and np.all(np.isfinite(prox.link_point)):
                     n = (prox.point - prox.link_point) / prox.distance
-                    normal_speed[k] = n @ self._point_velocity(ch, act, k, prox.link_point, frames, r)
+                    normal_speed[k] = n @ self._point_velocity(ch, now.movers[k], prox.link_point, frames, r)
             if dist[k] <= self.tol:
                 touched[c, offsets[f] + k] = True
                 act = self.on_touch(ch, k, act)
+                now = self._plan(f, ch, act)  # the links measured stay those of the round's start
         saved.pop((c, f), None)
         if act.any():
             self._step(c, f, ch, q, act, dist, normal_speed, active, saved)
         else:
             active[f][c] = act
 
-    def _point_velocity(self, ch: Chain, act, k: int, p: np.ndarray, frames, r: int) -> np.ndarray:
-        """Velocity (3,) of point ``p`` (palm frame) fixed on link k per unit closing parameter."""
+    def _point_velocity(self, ch: Chain, joints: list, p: np.ndarray, frames, r: int) -> np.ndarray:
+        """Velocity (3,) of point ``p`` (palm frame), fixed on a link moved by the chain's
+        ``joints``, per unit closing parameter."""
         v = np.zeros(3)
-        for i in np.flatnonzero(act & ch.moves[k]):
+        for i in joints:
             F = frames[ch.child[i]][r]
             a = F[:3, :3] @ ch.axis[i]
             if ch.prismatic[i]:
@@ -417,35 +513,39 @@ class ClosingStrategy:
 
     def _step(self, c, f, ch, q, act, dist, normal_speed, active, saved=None) -> None:
         """Advance the finger's active joints: conservatively, or by a guess toward contact."""
-        speed = np.abs(ch.rates[act])
-        moving = ch.moves[:, act].any(axis=1) & np.isfinite(dist)
-        step = np.inf
-        if moving.any():
-            bound = np.maximum(ch.lever[moving][:, act] @ speed, 1e-12)
+        plan = self._plan(f, ch, act)
+        half = 0.5 * self.tol
+        safe = guess = math.inf
+        moving = False
+        for k, bound in zip(plan.links, plan.bounds):
+            d = float(dist[k])
+            if not math.isfinite(d):
+                continue
+            moving = True
             # aim tol/2 short of the bound: a prismatic pad's bound is exact, and landing at
             # exactly zero distance reads as a collision
-            safe = np.maximum(dist[moving] - 0.5 * self.tol, 0.0) / bound
-            step = float(safe.min())
+            safe = min(safe, max(d - half, 0.0) / bound)
             if normal_speed is not None:
                 # Newton-like guess: where the nearest point, moving at its current normal
                 # speed, would be tol/2 away; never more than GUARD of motion past the
                 # conservative bound, so a link cannot jump through a thin wall.
-                vn = normal_speed[moving]
-                with np.errstate(divide="ignore", invalid="ignore"):
-                    guess = np.where(vn > 1e-9, (dist[moving] - 0.5 * self.tol) / vn, np.inf)
-                guess = np.minimum(guess, (dist[moving] + GUARD) / bound)
-                step = max(step, float(guess.min()))
-        qi = q[c, ch.q_index[act]]
-        rate = ch.rates[act]
-        room = np.where(rate > 0, (ch.upper[act] - qi) / rate, (ch.lower[act] - qi) / rate)
-        hit = np.array([], dtype=int)
-        if step >= room.min():
-            step = float(room.min())
-            hit = np.flatnonzero(act)[room <= step + 1e-12]
-        guessed = saved is not None and moving.any() and step > float(safe.min()) * (1 + 1e-9)
+                vn = float(normal_speed[k])
+                guess = min(guess, (d - half) / vn if vn > 1e-9 else math.inf, (d + GUARD) / bound)
+        step = math.inf
+        if moving:
+            step = safe if normal_speed is None else max(safe, guess)
+        qs = [float(q[c, j]) for j in plan.columns]
+        room = [(hi - qi) / rate if rate > 0 else (lo - qi) / rate
+                for qi, rate, lo, hi in zip(qs, plan.rates, plan.lower, plan.upper)]
+        hit = []
+        if step >= min(room):
+            step = min(room)
+            hit = [i for i, rm in zip(plan.joints, room) if rm <= step + 1e-12]
+        guessed = saved is not None and moving and step > safe * (1 + 1e-9)
         if guessed:
             saved[(c, f)] = (q[c, ch.q_index].copy(), dist.copy())
-        q[c, ch.q_index[act]] = np.clip(qi + rate * step, ch.lower[act], ch.upper[act])
+        for j, qi, rate, lo, hi in zip(plan.columns, qs, plan.rates, plan.lower, plan.upper):
+            q[c, j] = min(max(qi + rate * step, lo), hi)
         if not guessed:
             # A guessed step must be measured once more before its joints may stop at a
             # limit; the next round finds no room and stops them then.

@@ -442,6 +442,16 @@ class ObjectCollider:
             return None
         return Proximity(hull.distance, hull.point, hull.link_point, face)
 
+    def kdop_gap(self, points: np.ndarray) -> np.ndarray:
+        """A lower bound of the distance (m) from the convex hull of ``points`` (..., v, 3;
+        object frame) to the object, for many sets at once: the widest gap between their
+        projections on one of the object's k-DOP axes (unit vectors, so a gap along one
+        never exceeds the distance); 0 where the k-DOPs overlap. Numpy only: about a
+        microsecond per set, against 15-20 us for :meth:`apart`."""
+        P = points @ self.dop_axes.T  # (..., v, A)
+        gap = np.maximum(self.dop_lo - P.max(axis=-2), P.min(axis=-2) - self.dop_hi)
+        return np.maximum(gap.max(axis=-1), 0.0)
+
     def apart(self, link, limit: float) -> bool:
         """True when a cheap lower bound (the hull's, else the box's) already puts ``link``
         farther than ``limit`` from the object; False means only that the exact query must decide."""

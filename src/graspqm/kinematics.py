@@ -9,7 +9,6 @@ Revolute, continuous, prismatic and fixed joints, trees of any depth.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .hands import MOVABLE, HandModel, _ancestors
 
@@ -70,12 +69,18 @@ def _frames(model: HandModel, q: np.ndarray):
         if j.type == "fixed":
             links[j.child] = F
             continue
-        M = np.broadcast_to(np.eye(4), (g, 4, 4)).copy()
+        out = F.copy()
         if j.type == "prismatic":
-            M[:, :3, 3] = q[:, qi, None] * j.axis
+            out[:, :3, 3] += F[:, :3, :3] @ j.axis * q[:, qi, None]
         else:
-            M[:, :3, :3] = Rotation.from_rotvec(q[:, qi, None] * j.axis).as_matrix()
-        links[j.child] = F @ M
+            # Rodrigues about the unit axis: scipy's Rotation costs ten times more per call,
+            # and fk runs every round of every closing
+            a = np.asarray(j.axis, dtype=float)
+            K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+            c, s = np.cos(q[:, qi])[:, None, None], np.sin(q[:, qi])[:, None, None]
+            R = c * np.eye(3) + s * K + (1.0 - c) * np.outer(a, a)
+            out[:, :3, :3] = F[:, :3, :3] @ R
+        links[j.child] = out
     return links, jframes
 
 

@@ -17,7 +17,7 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from graspqm.candidates import REASONS, CandidateSampler, SamplerParams, fibonacci_sphere, palm_rotations, \
-    run_sample_candidates, sample_candidates
+    _inverse, run_sample_candidates, sample_candidates
 from graspqm.hands import load_hand
 from graspqm.io import write_json, write_text
 from graspqm.kinematics import fk
@@ -233,7 +233,8 @@ def test_the_checks_before_approach_and_closing_change_no_candidate(hands, obj_n
     obj = _standin(obj_name)
     fast, fast_summary = sample_candidates(hands[hand_name], obj, 12, seed=5, max_attempts=600)
     monkeypatch.setattr(CandidateSampler, "_feasible_cap", lambda self, R, *a: np.full(len(R), np.inf))
-    monkeypatch.setattr(CandidateSampler, "reachable_contacts", lambda self, T_op, *a: np.full(len(T_op), 99))
+    monkeypatch.setattr(CandidateSampler, "reachable_contacts", lambda self, T_op, q_open, *a: (
+        np.full(len(T_op), 99), self.strategy.reachable(q_open, _inverse(T_op), self.collider, self._reach_tol)))
     slow, slow_summary = sample_candidates(hands[hand_name], obj, 12, seed=5, max_attempts=600)
     assert len(fast) > 0
     pd.testing.assert_frame_equal(fast, slow)
@@ -340,8 +341,8 @@ def test_the_kdop_windows_and_hull_answers_find_the_same_first_touch(hands, hand
     draw = _draw(stream(7, "test"), sampler.mesh, sampler.com, sampler.rho, p, sampler.pre_combos, 48)
     R = palm_rotations(draw.approach, draw.roll, sampler.axis)
     frames = fk(sampler.hand, sampler.q_open(draw.preshape))
-    x0, _, travel, v0 = sampler._lines(draw, R, frames)
-    enter, leave = sampler._kdop_windows(v0, draw.approach)
+    x0, _, travel, V = sampler._lines(draw, R, frames)
+    enter, leave = sampler._kdop_windows(V, R, x0, draw.approach)
     fast = [sampler._approach(R[b], x0[b], travel[b], frames, b, window=(enter[b], leave[b])) for b in range(48)]
     hull, sampler.collider.hull = sampler.collider.hull, None
     plain = [sampler._approach(R[b], x0[b], travel[b], frames, b) for b in range(48)]
