@@ -286,7 +286,7 @@ class CandidateSampler:
         self._z_front = self._palm_front()
         # _vertices concatenates the links' hull vertices by size, so that the k-DOP windows
         # reduce each group of equal-sized links in one call: (link columns, start, links, size)
-        sizes = [len(self.geometry[ln].vertices) for ln in self.links]
+        sizes = [len(self.geometry[ln].outer) for ln in self.links]
         self._vertex_order = sorted(range(len(self.links)), key=lambda k: sizes[k])
         self._dop_groups, start = [], 0
         for m in sorted(set(sizes) - {0}):
@@ -349,12 +349,14 @@ class CandidateSampler:
                     break
         return out
 
-    def _vertices(self, frames: dict) -> np.ndarray:
-        """Hand hull vertices (b, v, 3) in the palm frame, links in :attr:`_vertex_order`."""
+    def _vertices(self, frames: dict, outer: bool = False) -> np.ndarray:
+        """Hand hull vertices (b, v, 3) in the palm frame; with ``outer`` the links'
+        enclosing vertices (:attr:`LinkGeometry.outer`), in :attr:`_vertex_order`."""
         out = []
-        for ln in (self.links[k] for k in self._vertex_order):
+        for ln in (self.links[k] for k in self._vertex_order) if outer else self.links:
             F = frames[ln]
-            out.append(self.geometry[ln].vertices @ np.swapaxes(F[:, :3, :3], 1, 2) + F[:, None, :3, 3])
+            geo = self.geometry[ln]
+            out.append((geo.outer if outer else geo.vertices) @ np.swapaxes(F[:, :3, :3], 1, 2) + F[:, None, :3, 3])
         return np.concatenate(out, axis=1)
 
     def _lines(self, draw: "_Draw", R: np.ndarray, frames: dict):
@@ -395,8 +397,9 @@ class CandidateSampler:
                       approach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Per attempt and link, the travel window outside which the link cannot touch the object.
 
-        Each link's hull vertices at the start (``R V + x0``; V (b, v, 3) palm frame from
-        :meth:`_lines`) projected on the object's k-DOP axes give the link's k-DOP;
+        Each link's enclosing vertices at the start (``R V + x0``; V (b, v, 3) palm frame,
+        ``_vertices(frames, outer=True)``) projected on the object's k-DOP axes give a
+        k-DOP containing the link;
         :func:`graspqm.collision.kdop_sweep` tells where it can meet the object's along
         the approach line. The rotated part of the projection is done in float32 (it is
         half the memory traffic of this, the planner's widest array) and padded by 1 um,
@@ -442,9 +445,9 @@ class CandidateSampler:
         n_l = len(self.links)
         enter, leave = window if window is not None else (np.zeros(n_l), np.full(n_l, np.inf))
         t, saved = max(float(enter.min()) - tol, 0.0), None
-        for ln in self.links:
-            self.geometry[ln].set_transform(frames[ln][b])
         links = list(self.geometry.values())
+        for k in np.flatnonzero(np.isfinite(enter)):  # a link with no window is never asked
+            links[k].set_transform(frames[self.links[k]][b])
         # Each link's last measured distance (a lower bound) and where: moving the hand by
         # dt changes it by at most |dt|, so it bounds the link later without a new query.
         known, at = np.full(n_l, -np.inf), np.zeros(n_l)
@@ -501,7 +504,7 @@ class CandidateSampler:
         x0, s0, travel, V = self._lines(draw, R, frames)
         # No link can touch the object outside the travel window where its k-DOP meets the
         # object's: the approach starts at the first, and a line with none misses the object.
-        enter, leave = self._kdop_windows(V, R, x0, draw.approach)
+        enter, leave = self._kdop_windows(self._vertices(frames, outer=True), R, x0, draw.approach)
         first = enter.min(axis=1)
         missed = ~(first <= travel)
         outcome[missed] = "missed_object"
@@ -604,38 +607,48 @@ class CandidateSampler:
 
         Finger links whose closing sweep reaches the object, plus the other contact links
         (the palm) already within the contact tolerance: they do not move while closing.
-        An upper bound of the contact count (one contact per link after merging), exact
-        where it is at least ``need``; below, it may count links the cheap tests could
-        not rule out (see :meth:`ClosingStrategy.reachable`), still below ``need``.
+        An upper bound of the contact count (one contact per link after merging), whose
+        comparison with ``need`` is exact: the cheap tests (k-DOP, hull bound) come first
+        for every link, and the exact ones are asked only while they can change it.
 
         Returns
         -------
         count : (k,) int
+            ``count < need`` exactly where fewer than ``need`` contact links can touch.
         reach : (k, len(strategy.link_order)) bool
-            The finger links' :meth:`ClosingStrategy.reachable`, for ``close(reach=)``.
+            The finger links' :meth:`ClosingStrategy.reachable` (exact where
+            ``count >= need``), for ``close(reach=)``.
         """
         tol = self._reach_tol
         T_op = np.asarray(T_op, dtype=float).reshape(-1, 4, 4)
         T_po = _inverse(T_op)
         order = self.strategy.link_order
         static = [ln for ln in self.contact_links if ln not in order]
-        count = np.zeros(len(T_op), dtype=int)
-        far = np.zeros((len(T_po), len(static)), dtype=bool)
+        maybe = np.zeros((len(T_op), len(static)), dtype=bool)  # static links the cheap tests keep
         for i, ln in enumerate(static):  # the k-DOP gap first, for all candidates at once
             M = T_op @ frames_open[ln]
             pts = np.einsum("kij,vj->kvi", M[:, :3, :3], self.geometry[ln].vertices) + M[:, None, :3, 3]
-            far[:, i] = self.collider.kdop_gap(pts) > tol
-        for r in np.flatnonzero(~far.all(axis=1)):
+            maybe[:, i] = self.collider.kdop_gap(pts) <= tol
+        for r in np.flatnonzero(maybe.any(axis=1)):
             self.collider.set_pose(T_po[r])
-            for i, ln in enumerate(static):
-                if far[r, i]:
-                    continue
-                geo = self.geometry[ln]
-                geo.set_transform(frames_open[ln][r])
-                count[r] += not self.collider.apart(geo, tol) and self.collider.min_distance([geo]) <= tol
+            for i in np.flatnonzero(maybe[r]):
+                geo = self.geometry[static[i]]
+                geo.set_transform(frames_open[static[i]][r])
+                maybe[r, i] = not self.collider.apart(geo, tol)
         counted = np.array([ln in self.contact_links for ln in order], dtype=bool)
-        reach = self.strategy.reachable(q_open, T_po, self.collider, tol, need=need - count, counted=counted)
-        return count + reach[:, counted].sum(axis=1), reach
+        reach = self.strategy.reachable(q_open, T_po, self.collider, tol, need=need - maybe.sum(axis=1),
+                                        counted=counted)
+        fingers = reach[:, counted].sum(axis=1)
+        count = fingers + maybe.sum(axis=1)
+        # the static links' exact test only where it decides: enough fingers already, or too few
+        # even with every static link the cheap tests kept, need none
+        for r in np.flatnonzero((fingers < need) & (count >= need)):
+            self.collider.set_pose(T_po[r])
+            for i in np.flatnonzero(maybe[r]):
+                geo = self.geometry[static[i]]
+                geo.set_transform(frames_open[static[i]][r])
+                count[r] -= not self.collider.min_distance([geo]) <= tol
+        return count, reach
 
     def grasp(self, T_op: np.ndarray, q_open: np.ndarray, reach: np.ndarray | None = None) -> "GraspResult":
         """Close the hand at given palm poses and read the contacts (no approach, no sampling).
@@ -669,10 +682,15 @@ class CandidateSampler:
         inside = np.asarray(self.mesh.contains(probes.reshape(-1, 3)), dtype=bool).reshape(k, -1).any(1)
         contacts = []
         deep = np.zeros(k, dtype=bool)
+        # a finger link whose closing sweep cannot reach the object ends neither in contact
+        # nor in it: not measured
+        order = {ln: j for j, ln in enumerate(self.strategy.link_order)}
         for r in range(k):
             self.collider.set_pose(T_po[r])
             pts, nrm, lks = [], [], []
             for ln in self.links:
+                if reach is not None and ln in order and not reach[r, order[ln]]:
+                    continue
                 geo = self.geometry[ln]
                 geo.set_transform(frames_f[ln][r])
                 prox = self.collider.distance(geo, coarse=True, from_hull=False)

@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import fcl
 import numpy as np
 import trimesh
+from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 
 _NAN3 = np.full(3, np.nan)
 _NAN3.setflags(write=False)
@@ -92,6 +93,42 @@ def fcl_shapes(mesh: trimesh.Trimesh) -> list[tuple[fcl.CollisionGeometry, np.nd
             for p in parts]
 
 
+def enclosing_vertices(vertices: np.ndarray, planes: int = 14, pad: float = 1e-7) -> np.ndarray:
+    """Vertices of a convex polytope containing the hull of ``vertices``, with fewer of them.
+
+    The intersection of ``planes`` of the hull's own facet half-spaces (pushed out by
+    ``pad`` against rounding), spread by farthest-point sampling of their normals: any
+    such intersection contains the hull. A 64-vertex cylinder becomes a 24-vertex
+    prism on 12 of its 32 sides, at most 1.2 mm outside it on a 20 mm radius. The
+    vertices themselves when there are already few, or when the planes do not close.
+    """
+    v = np.asarray(vertices, dtype=float).reshape(-1, 3)
+    if len(v) <= 2 * planes:
+        return v
+    try:
+        hull = ConvexHull(v)
+    except QhullError:  # flat: keep every vertex
+        return v
+    eq = hull.equations
+    _, first = np.unique(np.round(eq[:, :3], 6), axis=0, return_index=True)  # one per facet plane
+    eq = eq[np.sort(first)]
+    n = eq[:, :3]
+    chosen = [int(np.argmax(np.abs(n[:, 2])))]
+    while len(chosen) < min(planes, len(eq)):
+        cos = (n @ n[chosen].T).max(axis=1)
+        cos[chosen] = np.inf
+        chosen.append(int(np.argmin(cos)))
+    hs = eq[chosen].copy()
+    hs[:, 3] -= pad
+    try:
+        out = HalfspaceIntersection(hs, v.mean(axis=0)).intersections
+    except (QhullError, ValueError):
+        return v
+    if not np.all(np.isfinite(out)) or np.abs(out).max() > 10.0 * np.abs(v).max() + 1.0 or len(out) >= len(v):
+        return v
+    return np.unique(np.round(out, 12), axis=0)
+
+
 @dataclass
 class LinkGeometry:
     """A link's collision geometry as reusable fcl objects.
@@ -110,6 +147,10 @@ class LinkGeometry:
         Largest distance of a vertex from the link frame's origin (m).
     probes : (k, 3) float
         One vertex of each piece (link frame), for the inside test.
+    outer : (w, 3) float
+        Vertices of a polytope with a few of the hull's facet planes
+        (:func:`enclosing_vertices`): it contains the link, with fewer vertices, for
+        the bounds that only need something containing it (k-DOP travel windows).
     """
 
     name: str
@@ -118,6 +159,11 @@ class LinkGeometry:
     objects: list
     radius: float
     probes: np.ndarray
+    outer: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.outer is None:
+            self.outer = enclosing_vertices(self.vertices)
 
     @classmethod
     def from_mesh(cls, name: str, mesh: trimesh.Trimesh) -> "LinkGeometry":
@@ -403,7 +449,9 @@ class ObjectCollider:
         20-150 us for the mesh. ``target_vertices``: the target's vertices, object frame,
         placed in the query frame once per pose (cached under ``name``).
         """
-        best_d, best_res = np.inf, None
+        # (the hot path of every approach and closing round: scalar Python where numpy's
+        # per-call cost would dominate)
+        best_d, best_res = math.inf, None
         for o in getattr(link, "convex", None) or link.objects:
             res = fcl.DistanceResult()
             d = float(fcl.distance(target, o, self._dreq, res))
@@ -412,17 +460,17 @@ class ObjectCollider:
             if d < best_d:
                 best_d, best_res = d, res
         if best_res is None:
-            return Proximity(np.inf, _NAN3, _NAN3, -1)
+            return Proximity(math.inf, _NAN3, _NAN3, -1)
         p_obj, p_link = best_res.nearest_points
         n = p_link - p_obj
-        norm = math.sqrt(n @ n)
-        if norm <= 0.0:
+        nn = float(n.dot(n))
+        if nn <= 0.0:
             return Proximity(0.0, _NAN3, _NAN3, -1)
         # the supports along n of both vertex sets, in the query frame
         placed = self._placed_targets.get(name)
         if placed is None:
             placed = self._placed_targets[name] = target_vertices @ self.pose[:3, :3].T + self.pose[:3, 3]
-        gap = (float((_placed(link) @ n).min()) - float((placed @ n).max())) / norm
+        gap = (min((_placed(link) @ n).tolist()) - float((placed @ n).max())) / math.sqrt(nn)
         return Proximity(min(max(gap, 0.0), best_d), p_obj, p_link, -1)
 
     def _on_mesh(self, hull: Proximity) -> Proximity | None:
@@ -431,9 +479,10 @@ class ObjectCollider:
         contains that point, so its distance lies between the verified bound and the
         point's distance; within 1 um of each other, the bound is the answer (never above
         the exact one). None otherwise."""
-        if not (hull.distance > 0.0 and np.all(np.isfinite(hull.point))):
+        if not (hull.distance > 0.0 and math.isfinite(float(hull.point.sum()))):
             return None
-        upper = float(np.linalg.norm(hull.link_point - hull.point))
+        gap = hull.link_point - hull.point
+        upper = math.sqrt(float(gap.dot(gap)))
         if upper - hull.distance > 1e-6:
             return None
         P = self.pose
@@ -537,10 +586,14 @@ class ObjectCollider:
         if bounds is None:
             boxes = sorted(((self.lower_bound(link), k) for k, link in enumerate(links)),
                            key=lambda bk: bk[0].distance)
-        else:
-            boxes = [(Proximity(max(float(bounds[k]), 0.0), _NAN3, _NAN3, -1), k) for k in np.argsort(bounds)]
+        else:  # the bounds as answers, made only for the links that get that far
+            boxes = ((max(float(bounds[k]), 0.0), k) for k in np.argsort(bounds).tolist())
         best = Proximity(np.inf, _NAN3, _NAN3, -1)
         for box, k in boxes:
+            if not isinstance(box, Proximity):
+                if box >= best.distance:
+                    break
+                box = Proximity(box, _NAN3, _NAN3, -1)
             if box.distance >= best.distance:
                 break
             prox = self._bounded(links[k], box)

@@ -342,7 +342,7 @@ def test_the_kdop_windows_and_hull_answers_find_the_same_first_touch(hands, hand
     R = palm_rotations(draw.approach, draw.roll, sampler.axis)
     frames = fk(sampler.hand, sampler.q_open(draw.preshape))
     x0, _, travel, V = sampler._lines(draw, R, frames)
-    enter, leave = sampler._kdop_windows(V, R, x0, draw.approach)
+    enter, leave = sampler._kdop_windows(sampler._vertices(frames, outer=True), R, x0, draw.approach)
     fast = [sampler._approach(R[b], x0[b], travel[b], frames, b, window=(enter[b], leave[b])) for b in range(48)]
     hull, sampler.collider.hull = sampler.collider.hull, None
     plain = [sampler._approach(R[b], x0[b], travel[b], frames, b) for b in range(48)]
