@@ -446,8 +446,13 @@ class CandidateSampler:
         enter, leave = window if window is not None else (np.zeros(n_l), np.full(n_l, np.inf))
         t, saved = max(float(enter.min()) - tol, 0.0), None
         links = list(self.geometry.values())
-        for k in np.flatnonzero(np.isfinite(enter)):  # a link with no window is never asked
-            links[k].set_transform(frames[self.links[k]][b])
+        unplaced = set(range(n_l))
+
+        def place(k):  # a link is placed in the hand when first asked (most never are)
+            if k in unplaced:
+                unplaced.discard(k)
+                links[k].set_transform(frames[self.links[k]][b])
+
         # Each link's last measured distance (a lower bound) and where: moving the hand by
         # dt changes it by at most |dt|, so it bounds the link later without a new query.
         known, at = np.full(n_l, -np.inf), np.zeros(n_l)
@@ -455,7 +460,7 @@ class CandidateSampler:
             self.collider.set_pose(_pose(Rt, base - t * self.axis))
             measured = np.full(n_l, np.nan)
             bounds = np.where(t > leave, np.inf, np.maximum(enter - t, known - np.abs(t - at)))
-            prox = self.collider.nearest(links, bounds, measured)
+            prox = self.collider.nearest(links, bounds, measured, place)
             got = ~np.isnan(measured)
             known[got], at[got] = measured[got], t
             if prox.colliding:

@@ -147,6 +147,10 @@ class LinkGeometry:
         Largest distance of a vertex from the link frame's origin (m).
     probes : (k, 3) float
         One vertex of each piece (link frame), for the inside test.
+    meshes : list of fcl.CollisionObject
+        The pieces as BVH meshes, for the exact distance to the object's mesh: fcl's
+        triangle-triangle distances are exact and, against a Convex piece's GJK per
+        triangle, up to three times faster (64-vertex cylinders). Placed lazily.
     outer : (w, 3) float
         Vertices of a polytope with a few of the hull's facet planes
         (:func:`enclosing_vertices`): it contains the link, with fewer vertices, for
@@ -160,6 +164,7 @@ class LinkGeometry:
     radius: float
     probes: np.ndarray
     outer: np.ndarray | None = None
+    meshes: list | None = None
 
     def __post_init__(self):
         if self.outer is None:
@@ -170,6 +175,9 @@ class LinkGeometry:
         shapes = fcl_shapes(mesh)
         objects = [fcl.CollisionObject(s, fcl.Transform()) for s, _ in shapes]
         probes = np.array([p for _, p in shapes], dtype=float).reshape(-1, 3)
+        parts = (mesh.split(only_watertight=False) if mesh.body_count > 1 else [mesh]) if shapes else []
+        meshes = [o if isinstance(s, fcl.BVHModel) else fcl.CollisionObject(_bvh(p.vertices, p.faces), fcl.Transform())
+                  for (s, _), o, p in zip(shapes, objects, parts)]
         if len(mesh.vertices) >= 4:
             try:
                 verts = np.asarray(mesh.convex_hull.vertices, dtype=float)
@@ -178,7 +186,7 @@ class LinkGeometry:
         else:
             verts = np.asarray(mesh.vertices, dtype=float).reshape(-1, 3)
         radius = float(np.linalg.norm(verts, axis=1).max()) if len(verts) else 0.0
-        return cls(name, mesh, verts, objects, radius, probes)
+        return cls(name, mesh, verts, objects, radius, probes, meshes=meshes)
 
     @property
     def empty(self) -> bool:
@@ -188,7 +196,7 @@ class LinkGeometry:
         """Place the link: ``T`` (4, 4) link frame -> query frame."""
         self.transform = T
         self.placed = None  # the hull vertices in the query frame, made when first asked
-        tf = fcl.Transform(T[:3, :3], T[:3, 3])
+        self.tf = tf = fcl.Transform(T[:3, :3], T[:3, 3])
         for o in self.objects:
             o.setTransform(tf)
 
@@ -413,7 +421,11 @@ class ObjectCollider:
 
     def _query(self, target, link: LinkGeometry, mesh: bool) -> Proximity:
         best_d, best_res = np.inf, None
-        for o in link.objects:
+        pieces = getattr(link, "meshes", None) or link.objects
+        if pieces is not link.objects:  # the BVH pieces follow the link only when asked
+            for o in pieces:
+                o.setTransform(link.tf)
+        for o in pieces:
             res = fcl.DistanceResult()
             # Object first: python-fcl then returns the object's nearest point first and
             # its triangle in b1, for Convex and BVH links alike.
@@ -571,7 +583,8 @@ class ObjectCollider:
                 best = min(best, d)
         return best
 
-    def nearest(self, links, bounds: np.ndarray | None = None, measured: np.ndarray | None = None) -> Proximity:
+    def nearest(self, links, bounds: np.ndarray | None = None, measured: np.ndarray | None = None,
+                place=None) -> Proximity:
         """The closest of several links (coarse answers far away, as in :meth:`distance`).
 
         Branch and bound: every link's bounding-box distance first (a few microseconds
@@ -582,6 +595,8 @@ class ObjectCollider:
         given, replace the box distances: any lower bounds known without a query.
         ``measured`` (one per link), when given, receives the distance (or finer lower
         bound) of every link that was queried; the others are left as they are.
+        ``place(k)``, when given, is called before link k is first queried (to place
+        links lazily; with ``bounds`` only).
         """
         if bounds is None:
             boxes = sorted(((self.lower_bound(link), k) for k, link in enumerate(links)),
@@ -594,6 +609,8 @@ class ObjectCollider:
                 if box >= best.distance:
                     break
                 box = Proximity(box, _NAN3, _NAN3, -1)
+                if place is not None:
+                    place(k)
             if box.distance >= best.distance:
                 break
             prox = self._bounded(links[k], box)
