@@ -20,6 +20,7 @@ placed straight from forward kinematics); results are stored in the object frame
 from __future__ import annotations
 
 import logging
+import math
 import os
 import time
 from dataclasses import dataclass
@@ -456,12 +457,15 @@ class CandidateSampler:
         # Each link's last measured distance (a lower bound) and where: moving the hand by
         # dt changes it by at most |dt|, so it bounds the link later without a new query.
         known, at = np.full(n_l, -np.inf), np.zeros(n_l)
+        measured = np.full(n_l, np.nan)
+        T = _pose(Rt, base)
         for _ in range(100):
-            self.collider.set_pose(_pose(Rt, base - t * self.axis))
-            measured = np.full(n_l, np.nan)
+            T[:3, 3] = base - t * self.axis
+            self.collider.set_pose(T.copy())
+            measured.fill(np.nan)
             bounds = np.where(t > leave, np.inf, np.maximum(enter - t, known - np.abs(t - at)))
             prox = self.collider.nearest(links, bounds, measured, place)
-            got = ~np.isnan(measured)
+            got = measured == measured  # the links queried this round (not NaN)
             known[got], at[got] = measured[got], t
             if prox.colliding:
                 if saved is None:
@@ -473,7 +477,7 @@ class CandidateSampler:
             if d <= tol:
                 return t
             step = d - 0.5 * tol
-            if np.all(np.isfinite(prox.link_point)):
+            if math.isfinite(float(prox.link_point.sum())):
                 # the hand moves along +axis in the palm frame relative to the object
                 v = float((prox.point - prox.link_point) @ self.axis) / d
                 guess = (d - 0.5 * tol) / v if v > 1e-9 else np.inf

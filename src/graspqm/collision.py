@@ -416,8 +416,15 @@ class ObjectCollider:
         self.object.setTransform(tf)
         if self.hull is not None:
             self.hull.setTransform(tf)
-        B = self.pose @ self._box_in_object
-        self.box.setTransform(fcl.Transform(B[:3, :3], B[:3, 3]))
+        self._box_at = None  # the pose the bounding box was last placed at (lazily, in _box)
+
+    def _box(self):
+        """The object's bounding box as an fcl object, placed at the current pose."""
+        if self._box_at is not self.pose:
+            B = self.pose @ self._box_in_object
+            self.box.setTransform(fcl.Transform(B[:3, :3], B[:3, 3]))
+            self._box_at = self.pose
+        return self.box
 
     def _query(self, target, link: LinkGeometry, mesh: bool) -> Proximity:
         best_d, best_res = np.inf, None
@@ -443,7 +450,7 @@ class ObjectCollider:
 
     def lower_bound(self, link: LinkGeometry) -> Proximity:
         """A lower bound of the link's distance from the object through its oriented bounding box (m)."""
-        return self._support_bound("box", self.box, self._box_vertices, link)
+        return self._support_bound("box", self._box(), self._box_vertices, link)
 
     def hull_bound(self, link: LinkGeometry) -> Proximity:
         """A lower bound of the link's distance from the object through its convex hull (m; 0 inside the hull)."""
@@ -570,7 +577,7 @@ class ObjectCollider:
         for link in links:
             dl = np.inf
             for o in link.objects:
-                dl = min(dl, float(fcl.distance(self.box, o, self._breq, fcl.DistanceResult())))
+                dl = min(dl, float(fcl.distance(self._box(), o, self._breq, fcl.DistanceResult())))
             if dl <= self.coarse_switch:
                 near.append(link)
             else:

@@ -40,6 +40,14 @@ class _Kin:
         self.movers = {ln: [qidx[j.name] for j in _ancestors(urdf, ln) if j.type in MOVABLE]
                        for ln in urdf.links}
         self.root = urdf.root
+        # per revolute joint the Rodrigues terms of its unit axis a: R(q) = I cos q + [a]x sin q
+        # + a a^T (1 - cos q), as I, [a]x, a a^T
+        self.rodrigues = {}
+        for j in order:
+            if j.type in MOVABLE and j.type != "prismatic":
+                a = np.asarray(j.axis, dtype=float)
+                K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+                self.rodrigues[j.name] = (np.eye(3), K, np.outer(a, a))
 
 
 def _kin(model: HandModel) -> _Kin:
@@ -75,10 +83,9 @@ def _frames(model: HandModel, q: np.ndarray):
         else:
             # Rodrigues about the unit axis: scipy's Rotation costs ten times more per call,
             # and fk runs every round of every closing
-            a = np.asarray(j.axis, dtype=float)
-            K = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+            eye, K, aa = kin.rodrigues[j.name]
             c, s = np.cos(q[:, qi])[:, None, None], np.sin(q[:, qi])[:, None, None]
-            R = c * np.eye(3) + s * K + (1.0 - c) * np.outer(a, a)
+            R = c * eye + s * K + (1.0 - c) * aa
             out[:, :3, :3] = F[:, :3, :3] @ R
         links[j.child] = out
     return links, jframes
