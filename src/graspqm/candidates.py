@@ -357,7 +357,10 @@ class CandidateSampler:
         for ln in (self.links[k] for k in self._vertex_order) if outer else self.links:
             F = frames[ln]
             geo = self.geometry[ln]
-            out.append((geo.outer if outer else geo.vertices) @ np.swapaxes(F[:, :3, :3], 1, 2) + F[:, None, :3, 3])
+            V = geo.outer if outer else geo.vertices
+            # one (3b, 3) x (3, v) product instead of b small ones
+            out.append(np.swapaxes((F[:, :3, :3].reshape(-1, 3) @ V.T).reshape(len(F), 3, -1), 1, 2)
+                       + F[:, None, :3, 3])
         return np.concatenate(out, axis=1)
 
     def _lines(self, draw: "_Draw", R: np.ndarray, frames: dict):

@@ -286,7 +286,7 @@ class _HullOnMesh:
         cand = self.faces[self.start[f]:self.start[f + 1]]
         if cand.size == 0:
             return -1
-        uvh = np.einsum("kij,kj->ki", self.maps[cand], p - self.corner[cand])
+        uvh = (self.maps[cand] @ (p - self.corner[cand])[:, :, None])[:, :, 0]
         inside = (uvh[:, 0] >= -1e-9) & (uvh[:, 1] >= -1e-9) & (uvh[:, 0] + uvh[:, 1] <= 1.0 + 1e-9)
         return int(cand[np.argmax(inside)]) if inside.any() else -1
 
