@@ -44,9 +44,25 @@ APERTURE = "aperture"
 REASONS = ("missed_object", "approach_collision", "too_few_contacts", "penetration", "self_collision",
            "infeasible_in_every_pose")
 
-#: Attempts drawn and processed together; part of the sampling stream's layout, so
-#: changing it changes which candidates a seed gives.
+#: Attempts drawn and processed together: the first chunk, and the smallest and largest
+#: later ones. Part of the sampling stream's layout, so changing them changes which
+#: candidates a seed gives.
 CHUNK = 128
+CHUNK_RANGE = (64, 512)
+
+
+def _chunk_size(need: int, accepted: int, attempts: int) -> int:
+    """Attempts in the next chunk: about 1.25 times what the acceptance so far says the
+    ``need`` still missing will take, in steps of 64 within :data:`CHUNK_RANGE`. Large
+    chunks spread the per-chunk numpy work (most of an attempt's cost when the acceptance
+    is a few per cent); the bound near the end keeps the attempts drawn past the last
+    needed candidate few."""
+    if attempts == 0:
+        return CHUNK
+    lo, hi = CHUNK_RANGE
+    if accepted == 0:
+        return hi
+    return int(min(hi, max(lo, 64 * math.ceil(1.25 * need * attempts / accepted / 64))))
 
 
 @dataclass(frozen=True)
@@ -857,7 +873,7 @@ def sample_candidates(hand, obj, n_accepted: int = 100, seed: int = 0, params: S
     attempts = 0
     t0 = time.perf_counter()
     while len(rows) < params.n_accepted and attempts < max_attempts:
-        b = CHUNK
+        b = min(_chunk_size(params.n_accepted - len(rows), len(rows), attempts), max_attempts - attempts)
         draw = _draw(rng, sampler.mesh, sampler.com, sampler.rho, params, sampler.pre_combos, b)
         new, outcome = sampler.run_chunk(draw)
         need = params.n_accepted - len(rows)

@@ -214,6 +214,22 @@ def test_feasible_poses_clear_the_table_and_infeasible_ones_do_not(runs):
             assert np.all(z[~feasible[:, s]].min(axis=1) < 1e-3)
 
 
+def test_chunks_follow_the_acceptance_and_never_pass_max_attempts(hands):
+    from graspqm.candidates import CHUNK, CHUNK_RANGE, _chunk_size
+
+    lo, hi = CHUNK_RANGE
+    assert _chunk_size(300, 0, 0) == CHUNK
+    assert _chunk_size(300, 0, 128) == hi  # nothing accepted yet: the largest
+    assert _chunk_size(296, 4, 128) == hi  # 3 % acceptance, ~9,000 attempts to go
+    assert _chunk_size(5, 4, 128) == 64 * np.ceil(1.25 * 5 * 128 / 4 / 64)  # near the end: ~1.25 x the need
+    assert _chunk_size(1, 90, 100) == lo
+    for need, acc, att in [(7, 3, 700), (100, 50, 60), (2, 1, 5000)]:
+        assert lo <= _chunk_size(need, acc, att) <= hi
+    # the attempts counted never pass max_attempts, whatever the chunk sizes
+    _, summary = sample_candidates(hands["sdh"], _standin("lemon_003"), 500, seed=2, max_attempts=700)
+    assert dict(zip(summary.reason, summary["count"]))["attempts"] == 700
+
+
 def test_the_same_seed_gives_the_same_table_and_another_seed_another(hands):
     obj = _standin("lemon_003")
     a, sa = sample_candidates(hands["parallel_jaw"], obj, 5, seed=11)
