@@ -1,7 +1,7 @@
 """Candidate planning speed: accepted candidates per second per core, with the rejection breakdown.
 
     .venv/bin/python benchmarks/bench_candidates.py                # Barrett x bottle_050, SDH x bowl_022
-    .venv/bin/python benchmarks/bench_candidates.py --n 100 400 --repeat 5   # the README's figures
+    .venv/bin/python benchmarks/bench_candidates.py --n 100 300 400 --repeat 5 --seeds 1 2 3 4 5  # the README's
     .venv/bin/python benchmarks/bench_candidates.py --n 300 --pair parallel_jaw:lemon_003
     .venv/bin/python benchmarks/bench_candidates.py --pair barrett:bottle_050@/path/to/hand.yaml
 
@@ -71,6 +71,9 @@ def main(argv=None) -> None:
                     help="runs per row; the table gives the median and the range (timings vary run to run)")
     ap.add_argument("--max-attempts", type=int, default=None)
     ap.add_argument("--seed", type=int, default=20190401)
+    ap.add_argument("--seeds", type=int, nargs="*", default=[],
+                    help="also one run per seed and size: how much the figure owes to one seed's luck "
+                         "(the acceptance of a few hundred attempts varies)")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "candidates.md")
     argv = sys.argv[1:] if argv is None else argv
     args = ap.parse_args(argv)
@@ -110,6 +113,23 @@ def main(argv=None) -> None:
     for r in rows:
         lines.append(f"| {r['hand']} | {r['object']} | {r['accepted']} | "
                      + " | ".join(str(v) for v in r["rejections"].values()) + " |")
+    spread = []
+    for spec in (args.pair or ["barrett:bottle_050", "sdh:bowl_022"]) if args.seeds else []:
+        pair, _, sidecar = spec.partition("@")
+        h, o = pair.split(":")
+        for n in args.n:
+            rates = [bench(h, o, n, sd, Path(sidecar) if sidecar else None, args.max_attempts)
+                     for sd in args.seeds]
+            acc = [r["accepted_per_cpu_s"] for r in rates]
+            spread.append((h, o, n, acc, [r["attempts"] for r in rates]))
+            print(f"{h} x {o}, n={n}, seeds {args.seeds}: " + ", ".join(f"{a:.1f}" for a in acc))
+    if spread:
+        lines += ["", f"Across seeds {', '.join(map(str, args.seeds))} (one run each): accepted/s/core, and the "
+                  "attempts each needed", "", "| hand | object | accepted | per seed | mean | attempts |",
+                  "|---|---|---|---|---|---|"]
+        for h, o, n, acc, att in spread:
+            lines.append(f"| {h} | {o} | {n} | {', '.join(f'{a:.1f}' for a in acc)} | {np.mean(acc):.1f} | "
+                         f"{', '.join(map(str, att))} |")
     lines += ["", "acceptance = accepted / attempts; accepted/s/core = attempts/s/core x acceptance. The attempt "
               "rate is the planner's speed; the acceptance is set by the hand and the object (how often the "
               "object fits into the open hand), see docs/candidates.md."]

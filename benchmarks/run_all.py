@@ -16,7 +16,8 @@ from pathlib import Path
 HERE = Path(__file__).parent
 BENCHES = {
     "objects": [],
-    "candidates": ["--n", "100", "400", "--repeat", "5", "--max-attempts", "20000"],
+    "candidates": ["--n", "100", "300", "400", "--repeat", "5", "--max-attempts", "20000",
+                   "--seeds", "1", "2", "3", "4", "5"],
     "metrics": [],
     "simulation": ["--candidates", "30", "--samples", "2"],
 }

@@ -239,6 +239,17 @@ def test_success_rates_count_only_voting_executions(tables):
     assert r["lower"] < 9 / 17 < r["upper"]
 
 
+def test_wilson_interval_contains_the_rate_at_none_and_all():
+    # rounding once put the lower bound of 0 of 1,093 a hair above 0, and the success-rate
+    # figure refused the negative error bar
+    k = np.array([0, 0, 0, 6, 21, 3])  # 0 of 11 and all of 6 or 21 are cases the rounding caught
+    n = np.array([1, 11, 22, 6, 21, 9])
+    lo, hi = rp.wilson_interval(k, n)
+    p = k / n
+    assert np.all((lo <= p) & (p <= hi) & (lo >= 0) & (hi <= 1))
+    assert np.all(lo[:3] == 0.0) and np.all(hi[3:5] == 1.0)
+
+
 def test_wilson_interval_matches_the_closed_form():
     lo, hi = rp.wilson_interval(np.array([5]), np.array([10]))
     assert lo[0] == pytest.approx(0.2366, abs=1e-4) and hi[0] == pytest.approx(0.7634, abs=1e-4)
