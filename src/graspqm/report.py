@@ -499,8 +499,10 @@ def plot_success_rates(executions: pd.DataFrame, path: str | os.PathLike, source
             ax.bar(x[ok], r[ok], w * 0.95, color=HAND_COLOURS[k % len(HAND_COLOURS)], label=hand,
                    yerr=np.vstack([r[ok] - lo[ok], hi[ok] - r[ok]]), error_kw=dict(lw=0.8, capsize=2))
             for xi, ri, n in zip(x[ok], r[ok], sub["voting"].to_numpy()[ok]):
-                ax.text(xi, 0.02, f"n={int(n)}", ha="center", va="bottom", fontsize=6, rotation=90,
-                        color="white")
+                # inside the bar when it is tall enough to hold the label, else dark above the axis
+                tall = ri > 0.15
+                ax.text(xi if tall else xi + 0.3 * w, 0.02, f"n={int(n)}", ha="center", va="bottom", fontsize=6,
+                        rotation=90, color="white" if tall else "0.25")
         ax.set_xticks(np.arange(len(objects)), objects, rotation=30, ha="right")
         ax.set_ylim(0, 1.15)
         ax.set_ylabel("success rate (stable / non-excluded)")
