@@ -489,7 +489,7 @@ def contact_sheet(index: pd.DataFrame, path: str | os.PathLike, title: str = "")
     objs = sorted(index["object"].unique())
     ncol = int(index.groupby("object").size().max())
     with style():
-        fig = Figure(figsize=(1.9 * ncol + 0.6, 2.1 * len(objs) + 0.8), dpi=110)
+        fig = Figure(figsize=(1.9 * ncol + 0.6, 2.3 * len(objs) + 0.8), dpi=110)  # room for each title
         axes = np.atleast_2d(fig.subplots(len(objs), ncol, squeeze=False))
         for i, obj in enumerate(objs):
             sub = index[index["object"] == obj].reset_index(drop=True)
@@ -512,9 +512,11 @@ def contact_sheet(index: pd.DataFrame, path: str | os.PathLike, title: str = "")
                     ax.set_ylabel(obj, fontsize=8)
         fig.legend(handles=[Patch(color=CATEGORY_COLOURS[c], label=c.capitalize()) for c in CATEGORIES],
                    loc="lower center", ncol=3, frameon=False)
+        height = fig.get_figheight()
         if title:
-            fig.suptitle(title)
-        fig.tight_layout(rect=(0, 0.05, 1, 1))
+            fig.suptitle(title, y=1.0 - 0.08 / height)
+        # tight_layout ignores the suptitle: keep about 0.4 in free for it at the top
+        fig.tight_layout(rect=(0, 0.05, 1, 1.0 - (0.4 / height if title else 0.0)))
         return save_figure(fig, path)
 
 
