@@ -144,6 +144,11 @@ class _StepPlan:
     movers: list
 
 
+def _config_key(q: np.ndarray) -> bytes:
+    """The cache key of an open joint configuration (to 1e-9)."""
+    return np.round(np.asarray(q, dtype=float), 9).tobytes()
+
+
 def _ancestor_joints(hand, link: str) -> list:
     by_child = {j.child: j for j in hand.urdf.joints}
     chain = []
@@ -194,7 +199,7 @@ class ClosingStrategy:
         pair, 0 for two prismatic ones); :attr:`Sweep.margin` is twice that.
         """
         q_open = np.asarray(q_open, dtype=float)
-        key = np.round(q_open, 9).tobytes()
+        key = _config_key(q_open)
         cached = self._sweeps.get(key)
         if cached is not None:
             return cached
@@ -303,7 +308,7 @@ class ClosingStrategy:
         far = np.zeros((len(q_open), len(self.link_order)), dtype=bool)
         R = np.swapaxes(object_poses[:, :3, :3], 1, 2)  # palm -> object
         x = -np.einsum("cij,cj->ci", R, object_poses[:, :3, 3])
-        keys = [np.round(q, 9).tobytes() for q in q_open]
+        keys = [_config_key(q) for q in q_open]
         for key in dict.fromkeys(keys):
             cs = np.array([c for c, k in enumerate(keys) if k == key])
             V, margin, has, centre, radius = self._sweep_stack(q_open[cs[0]])
@@ -324,7 +329,7 @@ class ClosingStrategy:
         (links, v, 3; padded with a repeated vertex), their margins, which links have a
         hull, and each hull's bounding sphere (centre, radius): cached per open
         configuration, with :meth:`sweeps`."""
-        key = np.round(q_open, 9).tobytes()
+        key = _config_key(q_open)
         st = self._stacks.get(key)
         if st is None:
             sw = self.sweeps(q_open)
