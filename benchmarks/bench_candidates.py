@@ -77,13 +77,14 @@ def main(argv=None) -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "candidates.md")
     argv = sys.argv[1:] if argv is None else argv
     args = ap.parse_args(argv)
-    rows = []
+    pairs = []  # (hand, object, sidecar or None) from "hand:object[@sidecar]"
     for spec in args.pair or ["barrett:bottle_050", "sdh:bowl_022"]:
         pair, _, sidecar = spec.partition("@")
-        h, o = pair.split(":")
+        pairs.append((*pair.split(":"), Path(sidecar) if sidecar else None))
+    rows = []
+    for h, o, sidecar in pairs:
         for n in args.n:
-            runs = [bench(h, o, n, args.seed, Path(sidecar) if sidecar else None, args.max_attempts)
-                    for _ in range(max(args.repeat, 1))]
+            runs = [bench(h, o, n, args.seed, sidecar, args.max_attempts) for _ in range(max(args.repeat, 1))]
             rate = sorted(r["accepted_per_cpu_s"] for r in runs)
             r = dict(runs[0], n=n, rate=float(np.median(rate)), rate_lo=rate[0], rate_hi=rate[-1],
                      attempts_rate=float(np.median([x["attempts_per_cpu_s"] for x in runs])),
@@ -114,12 +115,9 @@ def main(argv=None) -> None:
         lines.append(f"| {r['hand']} | {r['object']} | {r['accepted']} | "
                      + " | ".join(str(v) for v in r["rejections"].values()) + " |")
     spread = []
-    for spec in (args.pair or ["barrett:bottle_050", "sdh:bowl_022"]) if args.seeds else []:
-        pair, _, sidecar = spec.partition("@")
-        h, o = pair.split(":")
+    for h, o, sidecar in pairs if args.seeds else []:
         for n in args.n:
-            rates = [bench(h, o, n, sd, Path(sidecar) if sidecar else None, args.max_attempts)
-                     for sd in args.seeds]
+            rates = [bench(h, o, n, sd, sidecar, args.max_attempts) for sd in args.seeds]
             acc = [r["accepted_per_cpu_s"] for r in rates]
             spread.append((h, o, n, acc, [r["attempts"] for r in rates]))
             print(f"{h} x {o}, n={n}, seeds {args.seeds}: " + ", ".join(f"{a:.1f}" for a in acc))

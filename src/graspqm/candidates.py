@@ -657,12 +657,19 @@ class CandidateSampler:
             M = T_op @ frames_open[ln]
             pts = np.einsum("kij,vj->kvi", M[:, :3, :3], self.geometry[ln].vertices) + M[:, None, :3, 3]
             maybe[:, i] = self.collider.kdop_gap(pts) <= tol
-        for r in np.flatnonzero(maybe.any(axis=1)):
-            self.collider.set_pose(T_po[r])
-            for i in np.flatnonzero(maybe[r]):
-                geo = self.geometry[static[i]]
-                geo.set_transform(frames_open[static[i]][r])
-                maybe[r, i] = not self.collider.apart(geo, tol)
+
+        def kept(rows, test):
+            """``test(link)`` of every static link still in ``maybe``, for candidates ``rows``."""
+            out = np.zeros_like(maybe)
+            for r in rows:
+                self.collider.set_pose(T_po[r])
+                for i in np.flatnonzero(maybe[r]):
+                    geo = self.geometry[static[i]]
+                    geo.set_transform(frames_open[static[i]][r])
+                    out[r, i] = test(geo)
+            return out
+
+        maybe = kept(np.flatnonzero(maybe.any(axis=1)), lambda geo: not self.collider.apart(geo, tol))
         counted = np.array([ln in self.contact_links for ln in order], dtype=bool)
         reach = self.strategy.reachable(q_open, T_po, self.collider, tol, need=need - maybe.sum(axis=1),
                                         counted=counted)
@@ -670,12 +677,9 @@ class CandidateSampler:
         count = fingers + maybe.sum(axis=1)
         # the static links' exact test only where it decides: enough fingers already, or too few
         # even with every static link the cheap tests kept, need none
-        for r in np.flatnonzero((fingers < need) & (count >= need)):
-            self.collider.set_pose(T_po[r])
-            for i in np.flatnonzero(maybe[r]):
-                geo = self.geometry[static[i]]
-                geo.set_transform(frames_open[static[i]][r])
-                count[r] -= not self.collider.min_distance([geo]) <= tol
+        rows = np.flatnonzero((fingers < need) & (count >= need))
+        near = kept(rows, lambda geo: self.collider.min_distance([geo]) <= tol)
+        count[rows] -= (maybe & ~near)[rows].sum(axis=1)
         return count, reach
 
     def grasp(self, T_op: np.ndarray, q_open: np.ndarray, reach: np.ndarray | None = None) -> "GraspResult":

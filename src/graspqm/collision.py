@@ -86,11 +86,18 @@ def fcl_shapes(mesh: trimesh.Trimesh) -> list[tuple[fcl.CollisionGeometry, np.nd
     list of (fcl.CollisionGeometry, (3,) float)
         Each piece with one of its vertices (for the inside test); empty for an empty mesh.
     """
+    return [(_fcl_shape(p), np.array(p.vertices[0], dtype=float)) for p in _pieces(mesh)]
+
+
+def _pieces(mesh: trimesh.Trimesh | None) -> list[trimesh.Trimesh]:
+    """The mesh's connected components (none for an empty mesh)."""
     if mesh is None or len(mesh.faces) == 0:
         return []
-    parts = mesh.split(only_watertight=False) if mesh.body_count > 1 else [mesh]
-    return [(_convex(p) if _is_convex(p) else _bvh(p.vertices, p.faces), np.array(p.vertices[0], dtype=float))
-            for p in parts]
+    return mesh.split(only_watertight=False) if mesh.body_count > 1 else [mesh]
+
+
+def _fcl_shape(piece: trimesh.Trimesh) -> fcl.CollisionGeometry:
+    return _convex(piece) if _is_convex(piece) else _bvh(piece.vertices, piece.faces)
 
 
 def enclosing_vertices(vertices: np.ndarray, planes: int = 14, pad: float = 1e-7) -> np.ndarray:
@@ -172,12 +179,12 @@ class LinkGeometry:
 
     @classmethod
     def from_mesh(cls, name: str, mesh: trimesh.Trimesh) -> "LinkGeometry":
-        shapes = fcl_shapes(mesh)
-        objects = [fcl.CollisionObject(s, fcl.Transform()) for s, _ in shapes]
-        probes = np.array([p for _, p in shapes], dtype=float).reshape(-1, 3)
-        parts = (mesh.split(only_watertight=False) if mesh.body_count > 1 else [mesh]) if shapes else []
+        parts = _pieces(mesh)
+        shapes = [_fcl_shape(p) for p in parts]
+        objects = [fcl.CollisionObject(s, fcl.Transform()) for s in shapes]
+        probes = np.array([p.vertices[0] for p in parts], dtype=float).reshape(-1, 3)
         meshes = [o if isinstance(s, fcl.BVHModel) else fcl.CollisionObject(_bvh(p.vertices, p.faces), fcl.Transform())
-                  for (s, _), o, p in zip(shapes, objects, parts)]
+                  for s, o, p in zip(shapes, objects, parts)]
         if len(mesh.vertices) >= 4:
             try:
                 verts = np.asarray(mesh.convex_hull.vertices, dtype=float)
@@ -416,14 +423,14 @@ class ObjectCollider:
         self.object.setTransform(tf)
         if self.hull is not None:
             self.hull.setTransform(tf)
-        self._box_at = None  # the pose the bounding box was last placed at (lazily, in _box)
+        self._box_placed = False  # the bounding box follows the pose lazily (_box)
 
     def _box(self):
         """The object's bounding box as an fcl object, placed at the current pose."""
-        if self._box_at is not self.pose:
+        if not self._box_placed:
             B = self.pose @ self._box_in_object
             self.box.setTransform(fcl.Transform(B[:3, :3], B[:3, 3]))
-            self._box_at = self.pose
+            self._box_placed = True
         return self.box
 
     def _query(self, target, link: LinkGeometry, mesh: bool) -> Proximity:
@@ -612,14 +619,12 @@ class ObjectCollider:
             boxes = ((max(float(bounds[k]), 0.0), k) for k in np.argsort(bounds).tolist())
         best = Proximity(np.inf, _NAN3, _NAN3, -1)
         for box, k in boxes:
+            if (box.distance if isinstance(box, Proximity) else box) >= best.distance:
+                break
             if not isinstance(box, Proximity):
-                if box >= best.distance:
-                    break
                 box = Proximity(box, _NAN3, _NAN3, -1)
                 if place is not None:
                     place(k)
-            if box.distance >= best.distance:
-                break
             prox = self._bounded(links[k], box)
             if measured is not None and prox is not box:
                 measured[k] = prox.distance
