@@ -1,20 +1,9 @@
 """Kinematic closing of a hand's fingers onto a fixed object.
 
-One small interface, :class:`ClosingStrategy`, and one class per strategy, chosen by
-the sidecar's ``closing.strategy`` through :func:`make_strategy`:
-
-``breakaway`` (:class:`Breakaway`, Barrett)
-    A finger's flexion DOF drives its proximal joint and, through the coupling, its
-    distal joint. When the proximal link touches, the proximal joint locks and the
-    distal joint goes on alone (the TorqueSwitch breaks away) until the distal link
-    touches or reaches its limit. A touching distal link stops the whole finger.
-``tactile_stop`` (:class:`TactileStop`, Schunk SDH)
-    Every joint has its own motor and all of a finger's joints close together at the
-    same speed; the joint of a link stops when that link touches, the next joint of
-    the finger goes on. A touching link also blocks the joints before it, since moving
-    them would push the link into the object.
-``parallel_jaw`` (:class:`ParallelJaw`)
-    Each pad closes along its prismatic joint until it touches.
+Which joints move, and which stop when a link touches, is the hand's closing rule
+(:mod:`graspqm.closing_rule`, chosen by the sidecar's ``closing.strategy``): the same
+rule the physics controller follows (:mod:`graspqm.simulation.closing`). Here a link
+touches when it comes within ``tol`` of the object, which never moves.
 
 How a joint advances: conservative advancement, not fixed steps. With d the fcl
 distance from a moving link to the object and L a bound on how fast any point of that
@@ -44,6 +33,7 @@ import fcl
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
+from .closing_rule import ClosingRule, ancestor_joints, make_rule
 from .collision import LinkGeometry, ObjectCollider, _bvh
 from .kinematics import fk
 
@@ -149,17 +139,8 @@ def _config_key(q: np.ndarray) -> bytes:
     return np.round(np.asarray(q, dtype=float), 9).tobytes()
 
 
-def _ancestor_joints(hand, link: str) -> list:
-    by_child = {j.child: j for j in hand.urdf.joints}
-    chain = []
-    while link in by_child:
-        chain.append(by_child[link])
-        link = by_child[link].parent
-    return chain[::-1]
-
-
 class ClosingStrategy:
-    """Close a hand's fingers onto an object; subclasses set how joints move and stop.
+    """Close a hand's fingers onto a fixed object, following the hand's closing rule.
 
     Parameters
     ----------
@@ -173,13 +154,15 @@ class ClosingStrategy:
         (always collision-free).
     """
 
-    name = "base"
-
-    def __init__(self, hand, geometry: dict[str, LinkGeometry], tol: float = TOUCH_TOL, max_iter: int = 60):
+    def __init__(self, hand, geometry: dict[str, LinkGeometry], tol: float = TOUCH_TOL, max_iter: int = 60,
+                 rule: ClosingRule | None = None):
         self.hand = hand
+        self.rule = rule if rule is not None else make_rule(hand)
+        self.name = self.rule.name
         self.geometry = geometry
         self.tol = float(tol)
         self.max_iter = int(max_iter)
+        self._finger_index = {f.name: i for i, f in enumerate(self.rule.fingers)}
         self.chains = [self._chain(f) for f in hand.fingers.values()]
         self.link_order = [ln for ch in self.chains for ln in ch.links]
         self._sweeps: dict[bytes, dict[str, Sweep]] = {}
@@ -346,30 +329,12 @@ class ClosingStrategy:
             st = self._stacks[key] = (V, margin, has, centre, radius)
         return st
 
-    # --- what a subclass decides ------------------------------------------------
-    def joint_rates(self, finger) -> np.ndarray:
-        """(m,) signed speed of each of the finger's joints per unit closing parameter.
-
-        Default: each joint moves at its coupling ratio in its DOF's closing direction
-        (the Barrett's distal about 1/3 of its proximal; the jaw's pads together)."""
-        out = []
-        for jn in finger.joints:
-            d = self._dof_of(jn)
-            out.append(d.joints[jn][0] * d.close_direction)
-        return np.array(out)
-
+    # --- what the rule decides -------------------------------------------------
     def on_touch(self, chain: Chain, k: int, active: np.ndarray) -> np.ndarray:
-        """Joints still moving after link ``k`` of ``chain`` touched: (m,) bool.
-
-        Default: every joint that moves the touching link stops (moving it further
-        would push the link into the object); joints beyond it go on.
-        """
-        return active & ~chain.moves[k]
+        """Joints still moving after link ``k`` of ``chain`` touched: (m,) bool (the rule's touch)."""
+        return self.rule.touch(self._finger_index[chain.name], k, active)
 
     # --- shared machinery -------------------------------------------------------
-    def _dof_of(self, joint: str):
-        return next(d for d in self.hand.dofs if joint in d.joints)
-
     def _chain(self, finger) -> Chain:
         hand = self.hand
         names = hand.joint_names
@@ -379,7 +344,7 @@ class ClosingStrategy:
         moves = np.zeros((n_l, m), dtype=bool)
         lever = np.zeros((n_l, m))
         for k, ln in enumerate(finger.links):
-            path = _ancestor_joints(hand, ln)
+            path = ancestor_joints(hand, ln)
             pnames = [j.name for j in path]
             geo = self.geometry.get(ln)
             radius = geo.radius if geo is not None else 0.0
@@ -397,7 +362,7 @@ class ClosingStrategy:
         lim = hand.limits[q_index]
         joints = [hand.joint(j) for j in finger.joints]
         return Chain(finger.name, q_index, tuple(finger.links), moves, lever,
-                     np.asarray(self.joint_rates(finger), dtype=float), lim[:, 0].copy(), lim[:, 1].copy(),
+                     self.rule.fingers[self._finger_index[finger.name]].rates.copy(), lim[:, 0].copy(), lim[:, 1].copy(),
                      tuple(j.child for j in joints), np.array([j.axis for j in joints], dtype=float),
                      np.array([t == "prismatic" for t in types]))
 
@@ -559,51 +524,12 @@ class ClosingStrategy:
             active[f][c] = act
 
 
-class Breakaway(ClosingStrategy):
-    """Barrett: the flexion DOF drives proximal and coupled distal; the proximal locks on contact."""
-
-    name = "breakaway"
-
-    # joint_rates: the coupling ratios (the default). After breakaway the distal keeps its
-    # own ratio: its speed does not change where the proximal stops.
-
-
-class TactileStop(ClosingStrategy):
-    """SDH: every joint its own motor at the same speed; a joint stops when its link touches."""
-
-    name = "tactile_stop"
-
-    def joint_rates(self, finger) -> np.ndarray:
-        return np.array([np.sign(self._dof_of(jn).joints[jn][0]) * self._dof_of(jn).close_direction
-                         for jn in finger.joints], dtype=float)
-
-
-class ParallelJaw(ClosingStrategy):
-    """Parallel jaw: each pad closes along its prismatic joint until it touches."""
-
-    name = "parallel_jaw"
-
-    # on_touch: the default. A pad is one link on one joint: the other pad is another
-    # finger and goes on.
-
-
-STRATEGIES: dict[str, type[ClosingStrategy]] = {
-    cls.name: cls for cls in (Breakaway, TactileStop, ParallelJaw)
-}
-
-
 def make_strategy(hand, geometry: dict[str, LinkGeometry], **kwargs) -> ClosingStrategy:
-    """The closing strategy the hand's sidecar names (``closing.strategy``).
+    """The kinematic closing of ``hand``, following the rule its sidecar names (``closing.strategy``).
 
     Raises
     ------
     graspqm.errors.InputError
-        For a name with no strategy class.
+        For a name with no rule, or joints that cannot carry it out.
     """
-    from .errors import InputError
-
-    name = hand.closing.strategy
-    if name not in STRATEGIES:
-        raise InputError(hand.sidecar_path, f"unknown closing strategy {name!r}; expected one of "
-                         f"{sorted(STRATEGIES)}", "closing.strategy")
-    return STRATEGIES[name](hand, geometry, **kwargs)
+    return ClosingStrategy(hand, geometry, **kwargs)

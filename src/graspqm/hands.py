@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from .closing_rule import make_rule
 from .errors import InputError
 from .io import read_yaml, write_json
 
@@ -748,6 +749,7 @@ def check_hand(model: HandModel) -> None:
         if grid.min() < lim[k, 0] - _TOL or grid.max() > lim[k, 1] + _TOL:
             raise InputError(sp, f"values outside the DOF's range {np.degrees(lim[k]).round(3).tolist()} deg/m",
                              f"preshapes.{dn}")
+    make_rule(model)  # the closing strategy's own requirements on the fingers' joints
 
 
 # --------------------------------------------------------------------------- summary

@@ -10,7 +10,8 @@ import pytest
 import trimesh
 
 from graspqm.candidates import CandidateSampler, SamplerParams, _inverse
-from graspqm.closing import Breakaway, ParallelJaw, TactileStop, make_strategy
+from graspqm.closing import make_strategy
+from graspqm.closing_rule import Breakaway, ParallelJaw, TactileStop
 from graspqm.collision import hand_geometry
 from graspqm.errors import InputError
 from graspqm.hands import load_hand
@@ -55,7 +56,8 @@ def _close(hand, mesh, T_op, pre):
 def test_strategy_is_chosen_by_the_sidecar_name(barrett, sdh):
     pj = load_hand(HANDS / "parallel_jaw" / "hand.yaml")
     for hand, cls in ((barrett, Breakaway), (sdh, TactileStop), (pj, ParallelJaw)):
-        assert type(make_strategy(hand, hand_geometry(hand))) is cls
+        st = make_strategy(hand, hand_geometry(hand))
+        assert type(st.rule) is cls and st.name == cls.name
     fake = SimpleNamespace(closing=SimpleNamespace(strategy="squeeze"), sidecar_path="hand.yaml")
     with pytest.raises(InputError, match="squeeze"):
         make_strategy(fake, {})
