@@ -36,10 +36,11 @@ report: venv
 ## The README's pictures, copied from a real run of the default study (make run first).
 README_FIGURES := grasps_barrett.png grasps_sdh.png execution_barrett.gif label_counts.png \
                   table1_vs_paper.png table2_vs_paper.png metric_distributions.png confusion_matrices.png \
-                  failure_modes.png success_rates.png metric_correlation.png
+                  failure_modes.png success_rates.png metric_correlation.png metric_success_auc.png
 readme-figures: run
 	mkdir -p docs/img
 	cd results/figures && cp $(README_FIGURES) ../../docs/img/
+	$(BIN)/python benchmarks/readme_tables.py
 
 benchmarks: venv
 	$(BIN)/python benchmarks/run_all.py

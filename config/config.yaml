@@ -95,6 +95,8 @@ simulation:                 # graspqm.simulation; docs/simulation.md explains th
     hold_seconds: 3.0       # s (paper)
     grip_scale: 1.0         # x the real hands' force/torque caps (never tuned to a label mix)
     early_exit: true        # stop a trial once its outcome is settled
+    grip_travel_deg: 3.0    # hold: a gripping joint's target 3 deg (3 mm) past where it stopped, at its force cap
+    grip_travel_mm: 3.0     #   (docs/simulation.md "The hold": measured against velocity control, .inf)
   perturbations:
     pose_noise:
       samples: 4            # K pose-noise draws per (stable pose, weight variant)

@@ -137,6 +137,13 @@ class ClosingRule:
         """Joints of finger ``f`` still moving after its link ``k`` touched: (m,) bool."""
         return active & ~self.fingers[f].moves[k]
 
+    def holds(self, f: int, touched: np.ndarray) -> tuple:
+        """Each joint's hold of finger ``f`` once closed, given which of its links touched ((n_l,) bool).
+
+        Default: a joint whose own link touched grips, the others lock."""
+        fl = self.fingers[f]
+        return tuple("grip" if k >= 0 and touched[k] else "lock" for k in fl.child_link)
+
     def stall(self, f: int, i: int, active: np.ndarray) -> np.ndarray:
         """Joints still moving after joint ``i`` of finger ``f`` stalled: a touch of its child link."""
         k = int(self.fingers[f].child_link[i])
@@ -189,6 +196,9 @@ class Breakaway(ClosingRule):
 
     def joint_holds(self, finger):
         return ("lock",) + tuple("grip" for _ in finger.joints[1:])
+
+    def holds(self, f, touched):
+        return self.fingers[f].hold
 
 
 class TactileStop(ClosingRule):

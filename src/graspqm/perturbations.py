@@ -27,7 +27,7 @@ from .errors import InputError
 from .rng import stream
 
 NOISE_COLUMNS = ("noise_dx", "noise_dy", "noise_dz", "noise_rx", "noise_ry", "noise_rz")
-PLAN_COLUMNS = ("grasp_id", "trial", "stable_pose", "weight_variant", *NOISE_COLUMNS, "friction")
+PLAN_COLUMNS = ("grasp_id", "trial", "stable_pose", "weight_variant", *NOISE_COLUMNS, "friction", "nominal")
 
 #: friction factor bounds: a Gaussian spread never makes friction vanish or explode
 _FRICTION_FACTOR = (0.1, 3.0)
@@ -155,5 +155,6 @@ def plan_trials(
         "weight_variant": np.tile(variant_col.astype(object), n),
         **{c: noise[:, k] for k, c in enumerate(NOISE_COLUMNS)},
         "friction": np.tile(base_mu, n) * factor,
+        "nominal": nom,  # the nominal draw: no pose noise, no friction spread
     })
     return plan[list(PLAN_COLUMNS)]

@@ -424,6 +424,15 @@ def plot_paper_comparison(table: pd.DataFrame, path: str | os.PathLike, group: s
     require(table, [g, "cv_mean", "cv_std", "test_accuracy", "paper_train_std", "paper_test"], source)
     panel_cols = [scheme] + [c for c in ("split", "dataset") if c in table.columns and table[c].nunique() > 1]
     panels = table[panel_cols].drop_duplicates().to_records(index=False).tolist()
+    if not panels:
+        # every experiment of the table was skipped for too little data (a tiny study): say so in the figure
+        with style():
+            fig = _figure(5.0, 1.6)
+            ax = fig.subplots()
+            ax.set_axis_off()
+            ax.text(0.5, 0.5, f"{title}\nno experiment had enough data ({source} is empty)", ha="center",
+                    va="center", transform=ax.transAxes)
+            return save_figure(fig, path)
     with style():
         groups_all = list(dict.fromkeys(table[g].astype(str)))
         fig = _figure(max(4.0, 0.75 * len(groups_all) + 1.5) * min(2, len(panels)),
@@ -466,6 +475,33 @@ def plot_paper_comparison(table: pd.DataFrame, path: str | os.PathLike, group: s
         fig.legend(handles, labels, loc="outside lower center", ncol=4, frameon=False)
         if title:
             fig.suptitle(title)
+        return save_figure(fig, path)
+
+
+def plot_metric_auc(auc: pd.DataFrame, path: str | os.PathLike) -> Path:
+    """Each metric's ROC AUC against the outcome, on the planned and on the realised grasp, per hand.
+
+    ``auc``: :func:`graspqm.realised.metric_success_auc`. A bar above 0.5 means higher
+    values go with held grasps; the distance between a hand's two bars is what the
+    physics changed about the grasp the metric describes.
+    """
+    require(auc, ["hand", "metric", "auc_planned", "auc_realised"], "metric_success_auc")
+    hands = sorted(auc["hand"].unique())
+    with style():
+        fig = _figure(4.2 * max(len(hands), 1), 3.2)
+        axes = fig.subplots(1, max(len(hands), 1), squeeze=False, sharey=True)[0]
+        for ax, hand in zip(axes, hands):
+            g = auc[auc["hand"] == hand].set_index("metric").reindex(list(SEVEN))
+            x = np.arange(len(g))
+            ax.bar(x - 0.2, g["auc_planned"], 0.4, color=OURS_COLOURS[0], label="planned grasp")
+            ax.bar(x + 0.2, g["auc_realised"], 0.4, color=OURS_COLOURS[1], label="realised grasp")
+            ax.axhline(0.5, color="#808080", lw=0.8, ls="--")
+            ax.set_xticks(x, list(g.index), rotation=45)
+            n = int(g["executions"].max()) if len(g) else 0
+            ax.set_title(f"{hand} ({n} nominal executions)")
+            ax.set_ylim(0.0, 1.0)
+        axes[0].set_ylabel("ROC AUC vs stable")
+        axes[0].legend(loc="lower left", fontsize=8)
         return save_figure(fig, path)
 
 

@@ -155,3 +155,35 @@ def test_parallel_jaw_sweep_reaches_a_box_between_the_pads_and_not_one_beyond_th
     reach = s.strategy.reachable(np.repeat(q0, 2, axis=0), _inverse(np.stack([between, beyond])), s.collider, 1e-3)
     assert reach[0].sum() == 2
     assert not reach[1].any()
+
+
+@pytest.mark.parametrize("hand, strategy, key", [
+    ("parallel_jaw", "breakaway", "fingers."),         # one joint per finger: nothing to break away
+    ("barrett", "tactile_stop", "dofs.f1_flex.joints"),  # one motor drives two joints of a finger
+    ("sdh", "parallel_jaw", "fingers.f1.joints"),       # revolute joints are no jaw
+])
+def test_a_strategy_the_joints_cannot_carry_out_stops_at_the_hand_check(tmp_path, hand, strategy, key):
+    import shutil
+
+    import yaml
+
+    shutil.copytree(HANDS / hand, tmp_path / hand)
+    sidecar = tmp_path / hand / "hand.yaml"
+    data = yaml.safe_load(sidecar.read_text())
+    data["closing"]["strategy"] = strategy
+    sidecar.write_text(yaml.safe_dump(data))
+    with pytest.raises(InputError) as err:
+        load_hand(sidecar)
+    assert err.value.key.startswith(key) and str(sidecar) in str(err.value)
+    assert strategy in str(err.value)
+
+
+def test_planner_and_physics_follow_one_rule_object(barrett):
+    from graspqm.simulation.closing import make_controller
+
+    planner = make_strategy(barrett, hand_geometry(barrett))
+    physics = make_controller(barrett, np.asarray(barrett.efforts))
+    assert type(planner.rule) is type(physics.rule) is Breakaway
+    for f_plan, f_phys in zip(planner.rule.fingers, physics.rule.fingers):
+        np.testing.assert_array_equal(f_plan.rates, f_phys.rates)
+        np.testing.assert_array_equal(f_plan.moves, f_phys.moves)

@@ -227,7 +227,9 @@ def test_deep_tree_with_continuous_prismatic_fixed_joints_matches_finite_differe
             "dofs": {"a": {"role": "close", "joints": {"c1": [1.0, 0.0], "r4": [-0.5, 0.1]}},
                      "b": {"role": "close", "joints": {"p2": [1.0, 0.0]}},
                      "c": {"role": "preshape", "joints": {"s5": [2.0, 0.0]}}},
-            "fingers": {"f": {"dofs": ["a", "b"], "joints": ["c1", "p2", "r4"], "links": ["l1", "l2", "l4"]}},
+            # the finger names only its own-motor joint: tactile_stop refuses a motor shared by two of a finger's
+            # joints (c1 and r4 are coupled), and the kinematics under test do not depend on the fingers
+            "fingers": {"f": {"dofs": ["b"], "joints": ["p2"], "links": ["l2"]}},
             "contact_links": ["palm", "l1", "l2", "l4"]}
     (tmp_path / "hand.yaml").write_text(yaml.safe_dump(side))
     m = load_hand(tmp_path / "hand.yaml")

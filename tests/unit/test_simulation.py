@@ -25,7 +25,7 @@ from graspqm.simulation import (
     World,
     execute,
     gather,
-    make_closing,
+    make_controller,
     run_shard,
     shard_candidates,
 )
@@ -106,7 +106,7 @@ def test_centred_parallel_jaw_grasp_on_light_box_is_stable(box, jaw):
         row = execute(w, trial(box, **CENTRED), 0.06)
     assert row["outcome"] == "stable", row
     assert row["failure_mode"] == ""
-    assert row["links_at_lift"] == 2  # both pads hold it
+    assert row["contacts_at_lift"] == 2  # both pads hold it
     assert row["object_rise"] == pytest.approx(0.06, abs=0.005)
 
 
@@ -115,7 +115,7 @@ def test_grasp_touching_with_one_finger_only_is_not_stable(box, jaw):
         row = execute(w, trial(box, **ONE_FINGER), 0.06)
     assert row["outcome"] == "unstable", row
     assert row["failure_mode"] in ("slipped_during_lift", "not_lifted")
-    assert row["links_at_lift"] <= 1
+    assert row["contacts_at_lift"] <= 1
     assert row["object_rise"] < 0.01
 
 
@@ -310,9 +310,9 @@ def test_settle_window_longer_than_the_hold_never_exits_early(box, jaw):
 
 
 def test_protocol_reads_config_units_and_rejects_unknown_keys():
-    pr = Protocol.from_dict({"rest_tilt_deg": 10, "hold_inside_mm": 2, "hold_settled_mm": 0.3, "early_exit": False})
+    pr = Protocol.from_dict({"rest_tilt_deg": 10, "close_slow_zone_mm": 2, "hold_settled_mm": 0.3, "early_exit": False})
     assert pr.rest_tilt == pytest.approx(np.radians(10))
-    assert pr.hold_inside_m == pytest.approx(0.002)
+    assert pr.close_slow_zone == pytest.approx(0.002)
     assert pr.hold_settled_m == pytest.approx(0.0003)
     assert Protocol.from_dict(pr.to_config()) == pr
     assert pr.lift_height_for(0.1) == 0.15 and pr.lift_height_for(0.3) == 0.25
@@ -322,43 +322,82 @@ def test_protocol_reads_config_units_and_rejects_unknown_keys():
         Protocol.from_dict({"hold_seconds": -1})
 
 
-# ------------------------------------------------------------------ closing strategies without physics
+# ------------------------------------------------------------------ the closing controller without physics
 
 
-def test_breakaway_locks_proximal_at_threshold_and_closes_distal_alone():
+def test_breakaway_distal_touch_locks_both_and_proximal_touch_frees_the_distal():
     hand = load_hand(REPO / "config/hands/barrett/hand.yaml")
-    ctl = make_closing(hand, np.asarray(hand.efforts))
+    ctl = make_controller(hand, np.asarray(hand.efforts))
     q = hand.q_from_a(hand.open_dofs())
     ctl.start(q)
     zero = np.zeros(hand.n_q)
-    t1 = ctl.update(q, zero, frozenset(), 0.1).copy()
+    t1 = ctl.update(q, zero, {}, 0.1).copy()
     prox, dist = hand.joint_index("bh_j12"), hand.joint_index("bh_j13")
     speed = hand.velocities[prox]  # the URDF velocity limit: the real hand's closing speed
     assert t1[prox] - q[prox] == pytest.approx(0.1 * speed, rel=1e-5)
     assert t1[dist] - q[dist] == pytest.approx(0.333333 * (t1[prox] - q[prox]), rel=1e-4)  # coupled
-    tau = zero.copy()
-    tau[prox] = 0.6  # above the 0.5 N*m strain threshold: f1's proximal is stopped
+    # f1's proximal link touches: its proximal stops where it is, its distal goes on alone
     q_now = t1.copy()
-    t2 = ctl.update(q_now, tau, frozenset(), 0.1).copy()
-    assert t2[prox] == pytest.approx(q_now[prox])  # locked where it stopped
-    t3 = ctl.update(q_now, tau, frozenset(), 0.1).copy()
-    assert t3[prox] == pytest.approx(q_now[prox])
-    assert t3[dist] > t2[dist]  # the distal goes on alone
+    t2 = ctl.update(q_now, zero, {"bh_f1_prox": 0.0}, 0.1).copy()
+    assert t2[prox] == pytest.approx(q_now[prox])
+    assert t2[dist] > q_now[dist]
+    # f2's distal link touches first: the clutch breaks away and the distal is resisted: both stop
+    p2, d2 = hand.joint_index("bh_j22"), hand.joint_index("bh_j23")
+    t3 = ctl.update(t2, zero, {"bh_f2_dist": 0.0004}, 0.1).copy()
+    assert (t3[p2], t3[d2]) == pytest.approx((t2[p2], t2[d2]))
     assert not ctl.done
+    hold = ctl.hold_commands(t3)
+    assert not hold.grip[prox] and hold.grip[dist]  # the TorqueSwitch keeps the proximal; the distal presses
+    assert hold.speeds[dist] > 0 and hold.speeds[prox] == 0
+
+
+def test_a_finger_slows_down_near_the_object_and_stops_within_the_touch_tolerance():
+    hand = load_hand(REPO / "config/hands/barrett/hand.yaml")
+    ctl = make_controller(hand, np.asarray(hand.efforts), slow_zone=0.01, creep=0.1)
+    q = hand.q_from_a(hand.open_dofs())
+    prox = hand.joint_index("bh_j12")
+    ctl.start(q)
+    far = ctl.update(q, np.zeros(hand.n_q), {}, 0.01)[prox] - q[prox]
+    ctl.start(q)
+    near = ctl.update(q, np.zeros(hand.n_q), {"bh_f1_dist": 0.003}, 0.01)[prox] - q[prox]
+    assert near == pytest.approx(far * (0.003 - ctl.tol) / 0.01, rel=1e-6)
+    ctl.start(q)
+    at = ctl.update(q, np.zeros(hand.n_q), {"bh_f1_dist": 0.0006}, 0.01)[prox] - q[prox]
+    assert at == pytest.approx(far * 0.1, rel=1e-6)  # the creep floor
+
+
+def test_torque_alone_is_no_stall_but_torque_without_motion_is():
+    hand = load_hand(REPO / "config/hands/sdh/hand.yaml")
+    ctl = make_controller(hand, np.asarray(hand.efforts))
+    q = hand.q_from_a(hand.open_dofs())
+    ctl.start(q)
+    prox, dist = hand.joint_index("sdh_f1_prox_j"), hand.joint_index("sdh_f1_dist_j")
+    tau = np.zeros(hand.n_q)
+    tau[prox] = 1.0  # far above the 0.2 N*m threshold
+    t1 = ctl.update(q, tau, {}, 0.05).copy()
+    t2 = ctl.update(t1, tau, {}, 0.05).copy()  # it moved as commanded: accelerating, not resisted
+    assert t2[prox] > t1[prox]
+    t3 = ctl.update(t1, tau, {}, 0.05).copy()  # it did not move since: resisted, so it stalls
+    assert t3[prox] == pytest.approx(t1[prox])
+    assert t3[dist] > t2[dist]  # a stall of the proximal is a touch of its link: the distal goes on
 
 
 def test_tactile_stop_blocks_touching_link_and_continues_the_next():
     hand = load_hand(REPO / "config/hands/sdh/hand.yaml")
-    ctl = make_closing(hand, np.asarray(hand.efforts))
+    ctl = make_controller(hand, np.asarray(hand.efforts))
     q = hand.q_from_a(hand.open_dofs())
     ctl.start(q)
     prox, dist = hand.joint_index("sdh_f1_prox_j"), hand.joint_index("sdh_f1_dist_j")
-    t1 = ctl.update(q, np.zeros(hand.n_q), frozenset(), 0.05).copy()
-    t2 = ctl.update(t1, np.zeros(hand.n_q), frozenset({prox}), 0.05).copy()
+    t1 = ctl.update(q, np.zeros(hand.n_q), {}, 0.05).copy()
+    t2 = ctl.update(t1, np.zeros(hand.n_q), {"sdh_f1_prox": 0.0}, 0.05).copy()
     assert t2[prox] == pytest.approx(t1[prox])
     assert t2[dist] > t1[dist]
-    t3 = ctl.update(t2, np.zeros(hand.n_q), frozenset({dist}), 0.05).copy()
+    t3 = ctl.update(t2, np.zeros(hand.n_q), {"sdh_f1_dist": 0.0}, 0.05).copy()
     assert t3[dist] == pytest.approx(t2[dist])
+    hold = ctl.hold_commands(t3)
+    assert hold.grip[prox] and hold.grip[dist]  # both its links touched: both press
+    other = hand.joint_index("sdh_f2_prox_j")
+    assert not hold.grip[other]  # a finger that touched nothing holds where it stopped
 
 
 def test_unknown_closing_strategy_is_named():
@@ -366,4 +405,4 @@ def test_unknown_closing_strategy_is_named():
     hand = copy.copy(hand)
     hand.closing = type(hand.closing)("magnetic", 0.01, 0.001)
     with pytest.raises(InputError, match="unknown closing strategy 'magnetic'"):
-        make_closing(hand, np.ones(hand.n_q))
+        make_controller(hand, np.ones(hand.n_q))

@@ -161,6 +161,7 @@ def all_targets():
     targets += expand("results/datasets/{dataset}.parquet", dataset=DATASETS)
     targets += ["results/tables/table1.md", "results/tables/table2.md", "results/tables/summary.md"]
     targets += list(FIGURES.values()) + ["results/tables/run_summary.md"]
+    targets += ["results/tables/plan_vs_execution.md", "results/figures/metric_success_auc.png"]
     targets += expand("results/figures/grasps_{hand}.png", hand=HANDS)
     targets += [f"results/figures/execution_{HANDS[0]}.gif"]
     return targets

@@ -43,3 +43,23 @@ rule normalise_metrics:
         "logs/normalise_metrics/{hand}/{object}.log",
     script:
         "../scripts/normalise_metrics.py"
+
+
+rule compute_realised_metrics:
+    input:
+        executions="results/{hand}/{object}/executions.parquet",
+        candidates="results/{hand}/{object}/candidates.parquet",
+        properties="results/objects/{object}/properties.json",
+        mesh="results/objects/{object}/mesh.obj",
+        sidecar=hand_sidecar,
+        hand="results/hands/{hand}/hand.json",
+    output:
+        "results/{hand}/{object}/metrics_realised.parquet",
+    params:
+        metrics=canonical(config["metrics"]),
+    log:
+        "logs/compute_realised_metrics/{hand}/{object}.log",
+    benchmark:
+        "results/benchmarks/compute_realised_metrics/{hand}/{object}.tsv"
+    script:
+        "../scripts/compute_realised_metrics.py"

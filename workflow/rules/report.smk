@@ -47,3 +47,24 @@ rule render_grasps:
         "logs/render_grasps/{hand}.log",
     script:
         "../scripts/render_grasps.py"
+
+
+rule compare_plan_and_execution:
+    input:
+        realised=all_pairs("results/{hand}/{object}/metrics_realised.parquet"),
+        metrics=all_pairs("results/{hand}/{object}/metrics.parquet"),
+        datasets=expand("results/datasets/{hand}.parquet", hand=HANDS),
+        candidates=all_pairs("results/{hand}/{object}/candidates.parquet"),
+    output:
+        plan_csv="results/tables/plan_vs_execution.csv",
+        plan_md=report("results/tables/plan_vs_execution.md", caption="../report/plan_vs_execution.rst",
+                       category="Plan and execution"),
+        auc_csv="results/tables/metric_success_auc.csv",
+        auc_md="results/tables/metric_success_auc.md",
+        preshape_md="results/tables/preshape_labels.md",
+        figure=report("results/figures/metric_success_auc.png", caption="../report/metric_success_auc.rst",
+                      category="Plan and execution"),
+    log:
+        "logs/compare_plan_and_execution/compare_plan_and_execution.log",
+    script:
+        "../scripts/compare_plan_and_execution.py"

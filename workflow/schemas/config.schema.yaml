@@ -193,6 +193,11 @@ properties:
           hold_seconds: {type: number, minimum: 0, default: 3.0, description: "Hold after the lift, s (paper 3 s)."}
           grip_scale: {type: number, exclusiveMinimum: 0, default: 1.0, description: "Multiplies the real hands' force/torque caps; never tuned to a label mix."}
           early_exit: {type: boolean, default: true, description: "Stop a trial once its outcome is settled."}
+          close_control_every: {type: integer, minimum: 1, default: 1, description: "Physics steps per closing-controller tick (touches are seen every tick)."}
+          close_slow_zone_mm: {type: number, minimum: 0, default: 10.0, description: "A finger this close to the object slows down while closing, mm."}
+          close_creep: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.1, description: "Slowest closing speed near the object, fraction of the joint's speed."}
+          grip_travel_deg: {type: number, minimum: 0, default: 3.0, description: "Hold: a gripping revolute joint's target this far past where it stopped, pressing with its cap (.inf: velocity control, unbounded travel), deg."}
+          grip_travel_mm: {type: number, minimum: 0, default: 3.0, description: "The same for prismatic joints, mm."}
           hold_settled_seconds: {type: number, minimum: 0, default: 0.5, description: "Early exit in the hold: the grasp at rest in the palm frame this long, s."}
           hold_settled_mm: {type: number, minimum: 0, default: 0.5, description: "Rest tolerance of the object's position in the palm frame (and of prismatic joints), mm."}
           hold_settled_deg: {type: number, minimum: 0, default: 0.5, description: "Rest tolerance of the object's orientation in the palm frame and of revolute joints, deg."}

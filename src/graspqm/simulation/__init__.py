@@ -1,7 +1,7 @@
 """Physics executions of candidate grasps in pybullet (issue 5).
 
 - :mod:`.protocol`: the protocol's parameters (:class:`Protocol`), outcomes, failure modes;
-- :mod:`.closing`: the closing strategies (breakaway, tactile_stop, parallel_jaw);
+- :mod:`.closing`: the physics closing controller, following the hand's closing rule (:mod:`graspqm.closing_rule`);
 - :mod:`.world`: the pybullet world of a shard (table, object, floating hand);
 - :mod:`.execute`: one execution (:func:`execute`);
 - :mod:`.shard`: a shard of executions (:func:`run_shard`) and the gather (:func:`gather`).
@@ -9,14 +9,14 @@
 The protocol as simulated is described in ``docs/simulation.md``.
 """
 
-from .closing import STRATEGIES, ClosingStrategy, make_closing
+from .closing import ClosingController, make_controller
 from .execute import Trial, execute
 from .protocol import EXCLUDED_MODES, FAILURE_MODES, OUTCOMES, UNSTABLE_MODES, Protocol
 from .shard import EXECUTION_COLUMNS, gather, run_gather, run_shard, run_simulate_shard, shard_candidates
 from .world import World
 
 __all__ = [
-    "EXCLUDED_MODES", "EXECUTION_COLUMNS", "FAILURE_MODES", "OUTCOMES", "STRATEGIES", "UNSTABLE_MODES",
-    "ClosingStrategy", "Protocol", "Trial", "World", "execute", "gather", "make_closing", "run_gather", "run_shard", "run_simulate_shard",
+    "EXCLUDED_MODES", "EXECUTION_COLUMNS", "FAILURE_MODES", "OUTCOMES", "UNSTABLE_MODES",
+    "ClosingController", "Protocol", "Trial", "World", "execute", "gather", "make_controller", "run_gather", "run_shard", "run_simulate_shard",
     "shard_candidates",
 ]

@@ -1,52 +1,56 @@
-"""Closing strategies: how a hand's controller closes its fingers in the physics.
+"""The physics controller: closes the hand in pybullet by the hand's closing rule.
 
-One small interface (:class:`ClosingStrategy`), one class per strategy, chosen by
-the name in the hand's sidecar (``closing.strategy``) through :func:`make_closing`:
+The rule (which joints move, which stop when a link touches, how each joint holds
+once the hand has closed) is :mod:`graspqm.closing_rule`, the one the kinematic
+planner follows too. This controller feeds it what the physics sees:
 
-- ``breakaway`` (Barrett BH8-280, TorqueSwitch): each flexion DOF drives its proximal
-  joint and, coupled, its distal joint. When the proximal joint's torque reaches the
-  strain threshold (the proximal link is stopped by contact) the proximal locks and
-  the distal joints go on until their torque reaches the threshold or their limit.
-  A distal link stopped first stops the whole finger (the coupling cannot move it).
-- ``tactile_stop`` (Schunk SDH): every joint closes on its own motor; when a link
-  touches (contact points on it, or its joint torque reaches the threshold) that
-  joint and the ones before it stop; the joints after it go on.
-- ``parallel_jaw`` (Franka-like): the jaws close together through their coupling
-  until every jaw pushes with the force threshold (both pads touch), then squeeze.
+- a link *touches* when pybullet's closest distance between it and the object is at
+  most ``tol`` (the planner's touch tolerance, 0.5 mm), and a joint *stalls* when its
+  motor torque has reached the DOF's strain threshold while it moved less than a
+  quarter of what it was commanded (a resisted link the distance test missed, e.g.
+  another finger or the table). Torque alone is no test: a finger accelerating in free
+  air passes the SDH's 0.2 N*m threshold;
+- a finger slows down near the object: its closing speed is scaled by
+  ``(d - tol) / slow_zone`` (at least ``creep``), with ``d`` the closest distance of
+  the links it still moves. At full speed a Barrett fingertip moves about 1.3 mm per
+  physics step; without the slow-down it reaches the object between two tests and
+  pushes it before it is seen to touch;
+- a stopped joint holds where it stopped (a position target) until every finger has
+  stopped: a finger that touched first does not push the object while the others
+  are still on their way. Then :meth:`ClosingController.hold_commands` gives each
+  closing joint the hand's own hold: ``lock`` = position hold where it stopped,
+  ``grip`` = velocity control toward closing with the joint's force cap, so a blocked
+  joint presses with exactly its cap.
 
-The strategies work on joint-space arrays in the hand's joint order
-(``HandModel.joint_names``) and know nothing of pybullet: the world measures
-joint values ``q``, motor torques ``tau`` and touching links and applies the
-returned position targets, with the joints' force caps.
+The controller works on joint-space arrays in the hand's joint order
+(``HandModel.joint_names``) and knows nothing of pybullet.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
 
 import numpy as np
 
-from ..errors import InputError
+from dataclasses import dataclass
 
-_AT_LIMIT = 1e-4  # rad or m: a target this close to its limit counts as at the limit
-
-
-@dataclass(frozen=True)
-class CloseDof:
-    """A close DOF in joint-index form: ``q[joints] = ratios * a + offsets``."""
-
-    name: str
-    joints: np.ndarray     # (k,) int, indices into the hand's joint order
-    ratios: np.ndarray     # (k,) float
-    offsets: np.ndarray    # (k,) float
-    direction: int         # sign of a that closes
-    speed: float           # |da/dt| while closing (from the joints' velocity limits)
-    a_closed: float        # where a stops (the DOF's closed limit)
-    threshold: float       # strain threshold of the DOF's joints (N*m or N)
+from ..closing import TOUCH_TOL
+from ..closing_rule import ClosingRule, make_rule
 
 
-class ClosingStrategy:
-    """Interface of a closing controller.
+@dataclass
+class Hold:
+    """Motor commands of the hold, (n_q,) each: position ``targets``; ``grip`` joints press
+    with their cap (ramped in the squeeze), ``by_velocity`` ones toward ``speeds``."""
+
+    targets: np.ndarray
+    grip: np.ndarray
+    by_velocity: np.ndarray
+    speeds: np.ndarray
+
+
+class ClosingController:
+    """Close a hand in physics by its closing rule.
 
     Parameters
     ----------
@@ -55,218 +59,162 @@ class ClosingStrategy:
         Each joint's force/torque cap (N*m or N), the grip already scaled.
     speed_scale : float
         Fraction of the URDF velocity limits used to close.
+    tol : float
+        m: a link this close to the object touches (the planner's tolerance).
+    slow_zone : float
+        m: a finger whose moving links are closer than this to the object slows down.
+    creep : float
+        Smallest speed fraction in the slow zone.
+    rule : ClosingRule, optional
+        Default: the rule the hand's sidecar names.
     """
 
-    #: whether :meth:`update` needs the set of touching links (a contact query per update)
-    needs_contacts = False
-
-    def __init__(self, hand, caps: np.ndarray, speed_scale: float = 1.0):
+    def __init__(self, hand, caps: np.ndarray, speed_scale: float = 1.0, tol: float = TOUCH_TOL,
+                 slow_zone: float = 0.01, creep: float = 0.1, grip_travel: float = math.inf,
+                 grip_travel_m: float = math.inf, rule: ClosingRule | None = None):
         self.hand = hand
-        names = list(hand.joint_names)
-        self.index = {n: i for i, n in enumerate(names)}
-        self.n_q = len(names)
-        self.limits = np.asarray(hand.limits, dtype=float)
-        self.velocities = np.asarray(hand.velocities, dtype=float) * float(speed_scale)
+        self.rule = rule if rule is not None else make_rule(hand)
         self.caps = np.asarray(caps, dtype=float)
-        lim_a = np.asarray(hand.dof_limits, dtype=float)
-        self.dofs: dict[str, CloseDof] = {}
-        for k, d in enumerate(hand.dofs):
+        self.tol, self.slow_zone, self.creep = float(tol), float(slow_zone), float(creep)
+        prismatic = np.array([t == "prismatic" for t in hand.joint_types])
+        self.grip_travel = np.where(prismatic, float(grip_travel_m), float(grip_travel))
+        self.limits = np.asarray(hand.limits, dtype=float)
+        velocities = np.asarray(hand.velocities, dtype=float) * float(speed_scale)
+        n_q = len(hand.joint_names)
+        self.threshold = np.full(n_q, np.inf)
+        self.direction = np.zeros(n_q)      # closing direction of each finger joint (0: not closed by a finger)
+        self.grip = np.zeros(n_q, dtype=bool)
+        for d in hand.dofs:
             if d.role != "close":
                 continue
-            idx = np.array([self.index[j] for j in d.joints], dtype=int)
-            ratios = np.array([r for r, _ in d.joints.values()], dtype=float)
-            offsets = np.array([o for _, o in d.joints.values()], dtype=float)
-            speed = float(np.min(self.velocities[idx] / np.abs(ratios)))
-            thr = d.strain_threshold if d.strain_threshold is not None else 0.1 * float(np.min(self.caps[idx]))
-            # a threshold the scaled motor cannot reach would never trigger: cap it at half the motor's force
-            thr = min(float(thr), 0.5 * float(np.min(self.caps[idx])))
-            a_closed = lim_a[k, 1] if d.close_direction > 0 else lim_a[k, 0]
-            self.dofs[d.name] = CloseDof(d.name, idx, ratios, offsets, int(d.close_direction), speed, float(a_closed),
-                                         thr)
-        if not self.dofs:
-            raise InputError(getattr(hand, "sidecar_path", None), "hand has no close DOF", key="dofs")
-        # closing direction of every joint (+1 / -1; 0 for joints no close DOF drives)
-        self.joint_direction = np.zeros(self.n_q)
-        for cd in self.dofs.values():
-            self.joint_direction[cd.joints] = np.sign(cd.ratios) * cd.direction
-        self.targets = np.zeros(self.n_q)
+            idx = [hand.joint_names.index(j) for j in d.joints]
+            cap = float(np.min(self.caps[idx]))
+            thr = d.strain_threshold if d.strain_threshold is not None else 0.1 * cap
+            # a threshold the scaled motor cannot reach would never trigger: at most half the motor's force
+            self.threshold[idx] = min(float(thr), 0.5 * cap)
+        self.speed = []  # per finger: closing-parameter speed keeping every joint within its velocity limit
+        for f in self.rule.fingers:
+            moving = f.rates != 0
+            self.direction[f.q_index] = np.sign(f.rates)
+            self.grip[f.q_index] = [h == "grip" for h in f.hold]
+            self.speed.append(float(np.min(velocities[f.q_index][moving] / np.abs(f.rates[moving])))
+                              if moving.any() else 0.0)
+        self.closed_limit = np.where(self.direction > 0, self.limits[:, 1], self.limits[:, 0])
+        self.finger_joints = np.zeros(n_q, dtype=bool)
+        for f in self.rule.fingers:
+            self.finger_joints[f.q_index] = True
+        self.targets = np.zeros(n_q)
+        self.active: list[np.ndarray] = []
+        self.touched: set[str] = set()
         self.done = False
 
-    def closed_limit(self, j: int) -> float:
-        """The limit joint ``j`` closes toward."""
-        return self.limits[j, 1] if self.joint_direction[j] > 0 else self.limits[j, 0]
+    @property
+    def links(self) -> list[str]:
+        """Every finger link, the ones whose distances :meth:`update` reads."""
+        return self.rule.link_order
 
     def start(self, q_open: np.ndarray) -> np.ndarray:
         """Begin closing from ``q_open`` (n_q,); returns the first targets (n_q,)."""
         self.targets = np.asarray(q_open, dtype=float).copy()
-        self.done = False
+        self._q_prev = None
+        self._step = np.zeros(len(self.targets))  # target motion commanded at the last tick
+        room = [np.abs(self.closed_limit[f.q_index] - self.targets[f.q_index]) for f in self.rule.fingers]
+        self.active = self.rule.start(room)
+        self.touched = set()
+        self.done = not any(a.any() for a in self.active)
         return self.targets
 
-    def update(self, q: np.ndarray, tau: np.ndarray, touching: frozenset[int], dt: float) -> np.ndarray:
+    def update(self, q: np.ndarray, tau: np.ndarray, distance: dict, dt: float) -> np.ndarray:
         """One controller tick of ``dt`` seconds.
 
         Parameters
         ----------
         q, tau : (n_q,) float
             Measured joint values and applied motor torques/forces.
-        touching : frozenset of int
-            Joint indices whose child link is in contact (only when ``needs_contacts``).
+        distance : dict of str to float
+            Closest distance (m) of each finger link to the object; a link left out is
+            farther than ``slow_zone``.
         dt : float
 
         Returns
         -------
         targets : (n_q,) float
-            Position targets; :attr:`done` is True once every finger has closed.
+            Position targets; :attr:`done` is True once every finger has stopped.
         """
-        raise NotImplementedError
-
-    def hold_targets(self, q: np.ndarray, inside_rad: float, inside_m: float, prismatic: np.ndarray) -> np.ndarray:
-        """Targets that hold the grip: each closing joint a little past where it stopped.
-
-        The position error then saturates the motor at its cap, so the finger presses
-        with the real hand's force/torque and can follow the object by ``inside`` only.
-        """
+        rule, all_done = self.rule, True
         q = np.asarray(q, dtype=float)
-        inside = np.where(prismatic, inside_m, inside_rad)
-        t = self.targets.copy()
-        moving = self.joint_direction != 0
-        t[moving] = q[moving] + self.joint_direction[moving] * inside[moving]
-        return np.clip(t, self.limits[:, 0], self.limits[:, 1])
-
-    def _step_toward_limit(self, j: int, dt: float) -> bool:
-        """Move joint ``j``'s target toward its closed limit; True when it is there."""
-        end = self.closed_limit(j)
-        step = self.joint_direction[j] * self.velocities[j] * dt
-        t = self.targets[j] + step
-        t = min(t, end) if self.joint_direction[j] > 0 else max(t, end)
-        self.targets[j] = t
-        return abs(t - end) <= _AT_LIMIT
-
-    def _advance_dof(self, cd: CloseDof, a: float, dt: float) -> tuple[float, bool]:
-        a_new = a + cd.direction * cd.speed * dt
-        a_new = min(a_new, cd.a_closed) if cd.direction > 0 else max(a_new, cd.a_closed)
-        q = np.clip(cd.ratios * a_new + cd.offsets, self.limits[cd.joints, 0], self.limits[cd.joints, 1])
-        self.targets[cd.joints] = q
-        return a_new, abs(a_new - cd.a_closed) <= _AT_LIMIT
-
-
-def _dof_value(cd: CloseDof, q: np.ndarray) -> float:
-    """The DOF value ``a`` that the first joint's value implies."""
-    return float((q[cd.joints[0]] - cd.offsets[0]) / cd.ratios[0])
-
-
-class Breakaway(ClosingStrategy):
-    """Barrett TorqueSwitch: proximal locks at the strain threshold, distal continues."""
-
-    def start(self, q_open):
-        super().start(q_open)
-        self.fingers = []
-        for f in self.hand.fingers.values():
-            cd = self.dofs[f.dofs[0]]
-            idx = [self.index[j] for j in f.joints]
-            self.fingers.append({"dof": cd, "prox": idx[0], "dist": idx[1:], "a": _dof_value(cd, self.targets),
-                                 "phase": 0})
-        return self.targets
-
-    def update(self, q, tau, touching, dt):
-        for f in self.fingers:
-            cd = f["dof"]
-            if f["phase"] == 0:  # coupled flexion
-                f["a"], at_end = self._advance_dof(cd, f["a"], dt)
-                if any(abs(tau[j]) >= cd.threshold for j in f["dist"]):
-                    self.targets[[f["prox"], *f["dist"]]] = q[[f["prox"], *f["dist"]]]
-                    f["phase"] = 2  # distal stopped first: the coupled finger cannot move
-                elif abs(tau[f["prox"]]) >= cd.threshold or at_end:
-                    self.targets[f["prox"]] = q[f["prox"]] if not at_end else self.targets[f["prox"]]
-                    f["phase"] = 1  # breakaway: proximal locked
-            elif f["phase"] == 1:  # distal alone
-                done = True
-                for j in f["dist"]:
-                    if abs(tau[j]) >= cd.threshold:
-                        self.targets[j] = q[j]
-                    else:
-                        done &= self._step_toward_limit(j, dt)
-                if done or all(abs(tau[j]) >= cd.threshold for j in f["dist"]):
-                    f["phase"] = 2
-        self.done = all(f["phase"] == 2 for f in self.fingers)
-        return self.targets
-
-
-class TactileStop(ClosingStrategy):
-    """Schunk SDH: a link's joint (and those before it) stop when the link touches."""
-
-    needs_contacts = True
-
-    def start(self, q_open):
-        super().start(q_open)
-        self.fingers = []
-        for f in self.hand.fingers.values():
-            idx = [self.index[j] for j in f.joints]
-            thr = [self.dofs[d].threshold for d in f.dofs] if len(f.dofs) == len(idx) else \
-                [self.dofs[f.dofs[0]].threshold] * len(idx)
-            self.fingers.append({"joints": idx, "threshold": thr, "locked": [False] * len(idx)})
-        return self.targets
-
-    def update(self, q, tau, touching, dt):
-        all_done = True
-        for f in self.fingers:
-            js = f["joints"]
-            hit = [j in touching or abs(tau[j]) >= f["threshold"][i] for i, j in enumerate(js)]
-            for i in range(len(js) - 1, -1, -1):
-                if hit[i]:  # this link touches: it and every joint before it stop
-                    for k in range(i + 1):
-                        if not f["locked"][k]:
-                            f["locked"][k] = True
-                            self.targets[js[k]] = q[js[k]]
-                    break
-            for k, j in enumerate(js):
-                if not f["locked"][k] and self._step_toward_limit(j, dt):
-                    f["locked"][k] = True
-            all_done &= all(f["locked"])
+        moved = np.abs(q - self._q_prev) if self._q_prev is not None else None
+        self._q_prev = q.copy()
+        commanded, self._step = self._step, np.zeros(len(q))
+        for fi, f in enumerate(rule.fingers):
+            act = self.active[fi]
+            if not act.any():
+                continue
+            before = act
+            for k, ln in enumerate(f.links):
+                if distance.get(ln, math.inf) <= self.tol:
+                    self.touched.add(ln)
+                    act = rule.touch(fi, k, act)
+            if moved is not None:
+                for i, j in enumerate(f.q_index):
+                    if act[i] and abs(tau[j]) >= self.threshold[j] and moved[j] < 0.25 * commanded[j]:
+                        act = rule.stall(fi, i, act)
+            stopped = f.q_index[before & ~act]
+            self.targets[stopped] = q[stopped]  # hold where it stopped, no further travel
+            if act.any():
+                near = min((distance.get(ln, math.inf) for k, ln in enumerate(f.links) if f.moves[k, act].any()),
+                           default=math.inf)
+                scale = 1.0 if near >= self.slow_zone + self.tol else max(self.creep, (near - self.tol) / self.slow_zone)
+                js = f.q_index[act]
+                t = self.targets[js] + f.rates[act] * self.speed[fi] * scale * dt
+                self._step[js] = np.abs(f.rates[act]) * self.speed[fi] * scale * dt
+                end = self.closed_limit[js]
+                at_end = np.where(self.direction[js] > 0, t >= end, t <= end)
+                self.targets[js] = np.where(at_end, end, t)
+                if at_end.any():
+                    act = act.copy()
+                    act[np.flatnonzero(act)[at_end]] = False
+            self.active[fi] = act
+            all_done &= not act.any()
         self.done = all_done
         return self.targets
 
+    def hold_commands(self, q: np.ndarray) -> Hold:
+        """The hand's own hold once closed.
 
-class ParallelJaw(ClosingStrategy):
-    """Parallel jaw: the coupled jaws close until every jaw pushes with the threshold force."""
+        A ``lock`` joint holds where it is now. A ``grip`` joint presses toward closing
+        with its force cap: with a finite ``grip_travel`` through a position target that
+        far past where it stopped (the error saturates the motor, so a blocked joint
+        presses with its cap, and it can follow a yielding object by that much only);
+        with an infinite one under velocity control at its closing speed (it follows the
+        object to its limit).
 
-    def start(self, q_open):
-        super().start(q_open)
-        self.state = [{"dof": cd, "a": _dof_value(cd, self.targets), "done": False} for cd in self.dofs.values()]
-        return self.targets
-
-    def update(self, q, tau, touching, dt):
-        for s in self.state:
-            if s["done"]:
-                continue
-            cd = s["dof"]
-            if np.all(np.abs(tau[cd.joints]) >= cd.threshold):  # every pad presses: closed
-                self.targets[cd.joints] = q[cd.joints]
-                s["done"] = True
-                continue
-            s["a"], at_end = self._advance_dof(cd, s["a"], dt)
-            s["done"] = at_end
-        self.done = all(s["done"] for s in self.state)
-        return self.targets
-
-
-STRATEGIES: dict[str, type[ClosingStrategy]] = {
-    "breakaway": Breakaway,
-    "tactile_stop": TactileStop,
-    "parallel_jaw": ParallelJaw,
-}
+        Returns
+        -------
+        Hold
+        """
+        q = np.asarray(q, dtype=float)
+        targets = np.where(self.finger_joints, q, self.targets)
+        speeds = np.zeros(len(q))
+        grip = np.zeros(len(q), dtype=bool)
+        for fi, f in enumerate(self.rule.fingers):
+            speeds[f.q_index] = f.rates * self.speed[fi]
+            touched = np.array([ln in self.touched for ln in f.links])
+            grip[f.q_index] = [h == "grip" for h in self.rule.holds(fi, touched)]
+        by_velocity = grip & ~np.isfinite(self.grip_travel)
+        by_target = grip & np.isfinite(self.grip_travel)
+        pushed = q + self.direction * np.where(by_target, self.grip_travel, 0.0)
+        targets = np.where(by_target, np.where(self.direction > 0, np.minimum(pushed, self.closed_limit),
+                                               np.maximum(pushed, self.closed_limit)), targets)
+        return Hold(targets, grip, by_velocity, np.where(by_velocity, speeds, 0.0))
 
 
-def make_closing(hand, caps: np.ndarray, speed_scale: float = 1.0) -> ClosingStrategy:
-    """The closing controller named by the hand's sidecar (``closing.strategy``).
+def make_controller(hand, caps: np.ndarray, speed_scale: float = 1.0, **kwargs) -> ClosingController:
+    """The physics controller of ``hand``, following the rule its sidecar names.
 
     Raises
     ------
-    InputError
-        Unknown strategy name (the message lists the known ones).
+    graspqm.errors.InputError
+        Unknown strategy name, or joints that cannot carry it out.
     """
-    name = hand.closing.strategy
-    if name not in STRATEGIES:
-        raise InputError(getattr(hand, "sidecar_path", None),
-                         f"unknown closing strategy {name!r}; known: {sorted(STRATEGIES)}", key="closing.strategy")
-    return STRATEGIES[name](hand, caps, speed_scale)
+    return ClosingController(hand, caps, speed_scale, **kwargs)

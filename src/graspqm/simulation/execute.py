@@ -8,10 +8,12 @@ Steps (``docs/simulation.md`` gives every threshold and why):
    at ``q_open``; approach along the approach axis (``approach_collision`` when the
    hand touches the object before the last few millimetres or moves it;
    ``table_collision`` when it touches the table);
-3. close with the hand's closing strategy until every finger reached its strain
-   threshold (or its limit, or the timeout); ``dropped_while_closing`` when the object
-   topples meanwhile;
-4. hold the joints a little inside with the grip caps, let the force build (squeeze);
+3. close by the hand's closing rule (:mod:`graspqm.closing_rule`, the planner's too)
+   until every finger has stopped (touch, stall, limit, or the timeout);
+   ``dropped_while_closing`` when the object topples meanwhile;
+4. hold as the hand holds (locked joints keep their angle, gripping joints press with
+   their force cap), let the force build (squeeze); the realised grasp (links, points
+   and normals touching the object, how far it moved while closing) is recorded;
 5. lift 15 cm (25 cm for large objects) on a minimum-jerk path, hold 3 s;
 6. stable = the object still touches the hand, is clear of the table and has risen.
 
@@ -30,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pybullet as p
 
-from .closing import make_closing
+from .closing import make_controller
 from .protocol import EXCLUDED_MODES, Protocol
 from .world import World, tilt
 
@@ -85,6 +87,9 @@ class _Run:
         self.no_contact_time = 0.0  # s without hand-object contact (lift and hold)
         self.completed = False  # the hold ran to its end
         self.links_at_lift = 0  # hand links touching the object when the lift starts
+        self.realised = ([], np.zeros((0, 3)), np.zeros((0, 3)))  # links, points, normals at the lift's start
+        self.closing_shift = math.nan  # m the object moved from the start of closing to the lift
+        self.realised_q = np.asarray(trial.q_open, dtype=float)  # joint values at the lift's start
 
     def fail(self, mode: str) -> None:
         if self.failure is None:
@@ -193,30 +198,42 @@ class _Run:
                 self.fail("table_collision")
 
     def close(self) -> None:
+        """Close by the hand's rule (touches seen every ``close_control_every`` steps), then hold
+        as the hand holds and let the grip build (squeeze); record the realised grasp."""
         w, pr = self.w, self.pr
         self.phase = "close"
-        ctl = make_closing(w.hand_model, w.caps, pr.close_speed_scale)
+        ctl = make_controller(w.hand_model, w.caps, pr.close_speed_scale, slow_zone=pr.close_slow_zone,
+                              creep=pr.close_creep, grip_travel=pr.grip_travel, grip_travel_m=pr.grip_travel_m)
+        self.shift_from = w.object_state()[0]
         targets = ctl.start(np.asarray(self.t.q_open, dtype=float))
-        touching: frozenset = frozenset()
-        dt = self.tick_dt
-        for _ in range(self.ticks(pr.close_timeout)):
-            q, tau = w.joint_states()
-            if ctl.needs_contacts:
-                touching = w.hand_contacts()[2]
-            targets = ctl.update(q, tau, touching, dt)
-            w.set_motors(targets)
-            w.step(pr.control_every)
-            self._check_topple()
+        every = pr.close_control_every
+        dt = every * pr.dt
+        zone = pr.close_slow_zone + ctl.tol
+        n = max(0, math.ceil(pr.close_timeout / dt - 1e-9))
+        for _ in range(n):
             if ctl.done:
                 break
+            q, tau = w.joint_states()
+            targets = ctl.update(q, tau, w.link_distances(zone), dt)
+            w.set_motors(targets)
+            w.step(every)
+            self._check_topple()
         self.closed = ctl.done
         q, _ = w.joint_states()
-        w.set_motors(ctl.hold_targets(q, pr.hold_inside, pr.hold_inside_m, w.prismatic))
+        hold = ctl.hold_commands(q)
         self.phase = "squeeze"
-        for _ in range(self.ticks(pr.squeeze_seconds)):
+        # the grip force ramps up over the squeeze: a quasi-static squeeze, not a blow
+        n_squeeze = self.ticks(pr.squeeze_seconds)
+        for k in range(n_squeeze):
+            w.set_hold(hold, force_scale=(k + 1) / n_squeeze)
             w.step(pr.control_every)
             self._check_topple()
-        self.links_at_lift = len(self.object_contacts()[2])
+        if n_squeeze == 0:
+            w.set_hold(hold)
+        self.realised = w.realised_contacts()
+        self.realised_q = w.joint_states()[0]
+        self.closing_shift = math.dist(w.object_state()[0], self.shift_from)
+        self.links_at_lift = len(self.realised[0])
 
     def _check_topple(self) -> None:
         state = self.check_physics()
@@ -335,7 +352,12 @@ class _Run:
             "failure_phase": "" if outcome == "stable" else (self.failure[1] if self.failure else "end"),
             "last_phase": self.phase,
             "closed": bool(getattr(self, "closed", False)),
-            "links_at_lift": int(self.links_at_lift),
+            "contacts_at_lift": int(self.links_at_lift),
+            "closing_shift_mm": 1000.0 * float(self.closing_shift),
+            "realised_links": list(self.realised[0]),
+            "realised_points": np.asarray(self.realised[1], dtype=float).ravel().tolist(),
+            "realised_normals": np.asarray(self.realised[2], dtype=float).ravel().tolist(),
+            "realised_q": np.asarray(self.realised_q, dtype=float).tolist(),
             "object_rise": rise,
             "n_hand_contacts": int(contacts[0]),
             "touches_table": bool(contacts[1]),
@@ -349,8 +371,10 @@ def execute(world: World, trial: Trial, lift_height: float) -> dict:
     -------
     dict
         ``outcome``, ``failure_mode``, ``failure_phase``, ``last_phase``, ``closed``
-        (every finger reached its threshold or limit before the timeout),
-        ``links_at_lift`` (hand links touching the object when the lift starts), ``object_rise`` (m, final centre-of-mass height over rest), ``n_hand_contacts``
+        (every finger stopped before the timeout), ``contacts_at_lift`` (hand links
+        touching the object when the lift starts), ``closing_shift_mm``, ``realised_links``,
+        ``realised_points`` and ``realised_normals`` (flat lists, object frame), ``realised_q``
+        (joint values at the lift's start), ``object_rise`` (m, final centre-of-mass height over rest), ``n_hand_contacts``
         and ``touches_table`` (at the end), ``steps``, ``sim_seconds``,
         ``step_seconds`` (wall time in stepSimulation) and ``wall_seconds``.
     """

@@ -62,9 +62,13 @@ class Protocol:
     close_timeout: float = 3.0          # s: closing stops here even if a finger never reached its threshold
     topple_drop: float = 0.2            # centre of mass lower than rest by this fraction of its rest height while
                                         # closing = the object fell over (dropped_while_closing); rolling is not falling
-    hold_inside: float = 5.0 * DEG      # rad: hold targets this far past the closed joint value (revolute)
-    hold_inside_m: float = 0.005        # m: same for prismatic joints
-    squeeze_seconds: float = 0.25       # grip force builds up before the lift
+    close_control_every: int = 1        # physics steps per closing-controller tick (touches seen every step)
+    close_slow_zone: float = 0.01       # m (config: close_slow_zone_mm): a finger this close to the object slows ...
+    close_creep: float = 0.1            # ... down to this fraction of its speed at the touch tolerance
+    grip_travel: float = 3.0 * DEG      # rad (config: grip_travel_deg): a gripping joint's target this far past
+                                        # where it stopped, pressing with its cap (.inf: velocity control, unbounded)
+    grip_travel_m: float = 0.003        # m (config: grip_travel_mm): the same for prismatic joints
+    squeeze_seconds: float = 0.25       # the hold's grip force builds up before the lift
     position_gain: float = 1.0          # joint position controller gain: 1 saturates at the cap when blocked
     friction_anchor: bool = True        # pybullet friction anchors: no creep of a held object
     grip_scale: float = 1.0             # multiplies every joint's force/torque cap (1 = the real hand's)
@@ -86,8 +90,8 @@ class Protocol:
     max_penetration: float = 0.01       # m: deeper contact = unstable_simulation
     workspace_radius: float = 1.0       # m from the object's rest position
 
-    _DEG_KEYS = ("rest_tilt", "approach_rot_tol", "hold_inside", "hold_settled")
-    _MM_KEYS = ("hold_inside_m", "hold_settled_m")
+    _DEG_KEYS = ("rest_tilt", "approach_rot_tol", "hold_settled", "grip_travel")
+    _MM_KEYS = ("close_slow_zone", "hold_settled_m", "grip_travel_m")
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any] | None, source: str | None = None) -> "Protocol":
@@ -109,14 +113,16 @@ class Protocol:
                     raise InputError(source, f"expected true or false, got {value!r}", key=f"protocol.{key}")
                 kwargs[name] = value
                 continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+            finite_or_inf = math.isfinite(value) or (name in ("grip_travel", "grip_travel_m") and value == math.inf) \
+                if isinstance(value, (int, float)) and not isinstance(value, bool) else False
+            if not finite_or_inf or value < 0:
                 raise InputError(source, f"expected a non-negative number, got {value!r}", key=f"protocol.{key}")
             kwargs[name] = value * factor
         for name in ("time_step_hz", "solver_iterations", "control_every", "approach_speed", "lift_speed",
-                     "close_speed_scale", "hand_force", "grip_scale"):
+                     "close_speed_scale", "hand_force", "grip_scale", "close_control_every"):
             if name in kwargs and kwargs[name] <= 0:
                 raise InputError(source, f"must be positive, got {kwargs[name]!r}", key=f"protocol.{name}")
-        for name in ("solver_iterations", "control_every"):
+        for name in ("solver_iterations", "control_every", "close_control_every"):
             if name in kwargs:
                 if kwargs[name] != int(kwargs[name]):
                     raise InputError(source, f"expected an integer, got {kwargs[name]!r}", key=f"protocol.{name}")
@@ -131,7 +137,7 @@ class Protocol:
             if f.name in cls._DEG_KEYS:
                 out[f"{f.name}_deg"] = (f.name, DEG)
             elif f.name in cls._MM_KEYS:
-                out[f"{f.name}m"] = (f.name, 1e-3)
+                out[(f.name[:-2] if f.name.endswith("_m") else f.name) + "_mm"] = (f.name, 1e-3)
             else:
                 out[f.name] = (f.name, 1.0)
         return out

@@ -30,13 +30,16 @@ LOG = logging.getLogger("graspqm.simulation")
 #: Columns of the executions table, in order.
 EXECUTION_COLUMNS = (
     "grasp_id", "hand", "object", "candidate", "trial", "stable_pose", "weight_variant", *NOISE_COLUMNS, "friction",
-    "outcome", "failure_mode", "failure_phase", "last_phase", "closed", "links_at_lift", "lift_height", "object_rise",
+    "nominal", "outcome", "failure_mode", "failure_phase", "last_phase", "closed", "contacts_at_lift",
+    "closing_shift_mm", "realised_links", "realised_points", "realised_normals", "realised_q", "lift_height", "object_rise",
     "n_hand_contacts", "touches_table", "sim_seconds", "steps", "step_seconds", "wall_seconds",
 )
 _DTYPES = {
     "grasp_id": "object", "hand": "object", "object": "object", "candidate": "int64", "trial": "int64",
     "stable_pose": "int64", "weight_variant": "object", "friction": "float64", "outcome": "object",
-    "failure_mode": "object", "failure_phase": "object", "last_phase": "object", "closed": "bool", "links_at_lift": "int64",
+    "failure_mode": "object", "failure_phase": "object", "last_phase": "object", "closed": "bool",
+    "nominal": "bool", "contacts_at_lift": "int64", "closing_shift_mm": "float64", "realised_links": "object",
+    "realised_points": "object", "realised_normals": "object", "realised_q": "object",
     "lift_height": "float64", "object_rise": "float64", "n_hand_contacts": "int64", "touches_table": "bool",
     "sim_seconds": "float64", "steps": "int64", "step_seconds": "float64", "wall_seconds": "float64",
     **{c: "float64" for c in NOISE_COLUMNS},
@@ -139,7 +142,10 @@ def run_shard(
             noise = np.array([getattr(tr, n) for n in NOISE_COLUMNS])
             if not bool(c.feasible[pose_index]):
                 res = {"outcome": "excluded", "failure_mode": "infeasible_pose", "failure_phase": "plan",
-                       "last_phase": "plan", "closed": False, "links_at_lift": 0, "object_rise": 0.0, "n_hand_contacts": 0,
+                       "last_phase": "plan", "closed": False, "contacts_at_lift": 0, "closing_shift_mm": float("nan"),
+                       "realised_links": [], "realised_points": [], "realised_normals": [],
+                       "realised_q": np.asarray(c.q_open, dtype=float).tolist(), "object_rise": 0.0,
+                       "n_hand_contacts": 0,
                        "touches_table": True, "steps": 0, "sim_seconds": 0.0, "step_seconds": 0.0,
                        "wall_seconds": 0.0}
             else:
@@ -150,7 +156,8 @@ def run_shard(
             rows.append({"grasp_id": tr.grasp_id, "hand": hand_model.name, "object": props.name,
                          "candidate": int(c.candidate), "trial": int(tr.trial), "stable_pose": int(tr.stable_pose),
                          "weight_variant": tr.weight_variant, **dict(zip(NOISE_COLUMNS, noise)),
-                         "friction": float(tr.friction), "lift_height": lift, **res})
+                         "friction": float(tr.friction), "nominal": bool(tr.nominal),
+                         "lift_height": lift, **res})
             now = time.perf_counter()
             if now - last_log >= 30.0 or i + 1 == total:
                 last_log = now

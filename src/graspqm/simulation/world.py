@@ -76,6 +76,36 @@ def tilt(up0: Sequence[float], orn: Sequence[float]) -> float:
     return math.acos(max(-1.0, min(1.0, c)))
 
 
+def joint_caps(hand) -> tuple[np.ndarray, np.ndarray]:
+    """Each joint's force/torque cap (N*m or N) before the grip scale, and which joints close.
+
+    One source of truth: a close DOF's ``max_effort`` in the sidecar is the cap of the
+    joints it drives one to one (coupling ratio +-1); a coupled joint at another ratio
+    keeps its URDF ``effort``. A URDF ``effort`` that differs from the sidecar's is
+    overruled, with a warning naming both files. Joints with neither get 1.
+    """
+    efforts = np.asarray(hand.efforts, dtype=float).copy()
+    close = np.zeros(len(efforts), dtype=bool)
+    for d in hand.dofs:
+        for jn, (ratio, _) in d.joints.items():
+            i = hand.joint_names.index(jn)
+            urdf = efforts[i]
+            has_urdf = bool(np.isfinite(urdf) and urdf > 0)
+            if d.role == "close":
+                close[i] = True
+                if d.max_effort is not None and abs(abs(ratio) - 1.0) < 1e-9:
+                    if has_urdf and not math.isclose(urdf, d.max_effort, rel_tol=1e-6):
+                        LOG.warning("%s: joint %s: the sidecar's dofs.%s.max_effort %.4g overrules the effort %.4g "
+                                    "of %s", hand.sidecar_path, jn, d.name, d.max_effort, urdf, hand.urdf_path)
+                    efforts[i] = float(d.max_effort)
+                    continue
+                if not has_urdf:
+                    efforts[i] = float(d.max_effort or 1.0)
+            elif not has_urdf:
+                efforts[i] = 1.0
+    return efforts, close
+
+
 class World:
     """Table + object + floating hand in one pybullet DIRECT client.
 
@@ -161,18 +191,7 @@ class World:
         self.joint_ids = [by_name[n] for n in h.joint_names]
         self.joint_of_link = {j: i for i, j in enumerate(self.joint_ids)}  # pybullet link index -> q index
         self.prismatic = np.array([t == "prismatic" for t in h.joint_types])
-        # force caps: the URDF effort of each joint (the real hand's figures), grip scaled for close joints
-        efforts = np.asarray(h.efforts, dtype=float)
-        close = np.zeros(len(self.joint_ids), dtype=bool)
-        for d in h.dofs:
-            for jn in d.joints:
-                i = h.joint_names.index(jn)
-                if d.role == "close":
-                    close[i] = True
-                    if not np.isfinite(efforts[i]) or efforts[i] <= 0:
-                        efforts[i] = float(d.max_effort or 1.0)
-                elif not np.isfinite(efforts[i]) or efforts[i] <= 0:
-                    efforts[i] = 1.0
+        efforts, close = joint_caps(h)
         self.close_joint = close
         self.caps = np.where(close, efforts * pr.grip_scale, efforts)
         self._caps = [float(x) for x in self.caps]
@@ -335,6 +354,69 @@ class World:
         targets = np.minimum(np.maximum(targets, self._lo), self._hi)  # np.clip costs 3x more per tick
         p.setJointMotorControlArray(self.hand, self.joint_ids, p.POSITION_CONTROL, targetPositions=targets.tolist(),
                                     forces=self._caps, positionGains=self._gains, physicsClientId=self.client)
+
+    def set_hold(self, hold, force_scale: float = 1.0) -> None:
+        """The hand's hold (:class:`graspqm.simulation.closing.Hold`): gripping joints press
+        with their force cap times ``force_scale``; the others hold position with their cap."""
+        c = self.client
+        targets = np.minimum(np.maximum(hold.targets, self._lo), self._hi)
+        pos = [i for i in range(len(self.joint_ids)) if not hold.by_velocity[i]]
+        vel = [i for i in range(len(self.joint_ids)) if hold.by_velocity[i]]
+        if pos:
+            p.setJointMotorControlArray(self.hand, [self.joint_ids[i] for i in pos], p.POSITION_CONTROL,
+                                        targetPositions=[float(targets[i]) for i in pos],
+                                        forces=[self._caps[i] * (force_scale if hold.grip[i] else 1.0) for i in pos],
+                                        positionGains=[self._gains[i] for i in pos], physicsClientId=c)
+        if vel:
+            p.setJointMotorControlArray(self.hand, [self.joint_ids[i] for i in vel], p.VELOCITY_CONTROL,
+                                        targetVelocities=[float(hold.speeds[i]) for i in vel],
+                                        forces=[force_scale * self._caps[i] for i in vel], physicsClientId=c)
+
+    def link_distances(self, zone: float) -> dict:
+        """Closest distance (m) of each hand link to the object, for the links within ``zone`` m."""
+        out: dict = {}
+        names = self.link_name
+        for pt in p.getClosestPoints(self.hand, self.body, zone, physicsClientId=self.client):
+            ln = names[pt[3]]
+            d = pt[8]
+            if d < out.get(ln, math.inf):
+                out[ln] = d
+        return out
+
+    def realised_contacts(self) -> tuple[list, np.ndarray, np.ndarray]:
+        """What grasps the object now, per hand link in contact, in the object frame.
+
+        Returns
+        -------
+        links : list of str
+            The hand links touching the object, in link-index order.
+        points : (n, 3) float
+            Per link, its contact points on the object averaged with their normal forces as
+            weights (m, object frame).
+        normals : (n, 3) float
+            Per link, the force-weighted mean contact normal, unit, pointing into the object.
+        """
+        c = self.client
+        pos, orn = p.getBasePositionAndOrientation(self.body, physicsClientId=c)
+        obj_pos, obj_orn = p.multiplyTransforms(pos, orn, *self.mesh_in_com)
+        inv_pos, inv_orn = p.invertTransform(obj_pos, obj_orn)
+        R = np.array(p.getMatrixFromQuaternion(inv_orn)).reshape(3, 3)
+        acc: dict = {}
+        for pt in p.getContactPoints(bodyA=self.body, bodyB=self.hand, physicsClientId=c):
+            # bodyA = object: positionOnA lies on the object; contactNormalOnB points from the hand into the object
+            w = max(float(pt[9]), 1e-9)
+            a = acc.setdefault(pt[4], [np.zeros(3), np.zeros(3), 0.0])
+            a[0] += w * np.asarray(pt[5])
+            a[1] += w * np.asarray(pt[7])
+            a[2] += w
+        links, points, normals = [], [], []
+        for li in sorted(acc):
+            sp, sn, w = acc[li]
+            n = sn / max(np.linalg.norm(sn), 1e-12)
+            links.append(self.link_name[li])
+            points.append(R @ (sp / w) + np.asarray(inv_pos))
+            normals.append(R @ n)
+        return links, np.array(points).reshape(-1, 3), np.array(normals).reshape(-1, 3)
 
     def joint_states(self) -> tuple[np.ndarray, np.ndarray]:
         """Joint values and applied motor torques/forces, (n_q,) each."""

@@ -1,0 +1,303 @@
+"""The realised grasp: what touched the object when the lift started, beside the plan.
+
+The metrics describe the planned grasp (the kinematic closing onto a fixed object);
+the label comes from the physics, where the object can move while the hand closes.
+Each execution records the hand links touching the object at the start of the lift,
+their contact points and inward normals in the object frame (``realised_links``,
+``realised_points``, ``realised_normals``) and how far the object moved while the
+hand closed (``closing_shift_mm``). This module compares that with the plan
+(:func:`compare_to_plan`) and turns the realised contacts of the nominal executions
+into a candidates-shaped table (:func:`realised_candidates`), so the seven metrics of
+the realised grasp come from the very code of the planned ones
+(:func:`graspqm.metrics.candidate_metrics`). ``docs/simulation.md`` ("Plan and
+execution") gives the figures of the default study.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+import pandas as pd
+from sklearn.metrics import roc_auc_score
+
+from .errors import InputError
+from .hands import load_hand
+from .io import write_parquet, write_text
+from .metrics import SEVEN, candidate_metrics
+from .objects import load_object
+from .report import markdown_table, plot_metric_auc
+
+#: Realised contacts this close (m) to the planned ones, on the same links, follow the plan.
+MATCH_TOL = 0.005
+
+_PLAN = ("grasp_id", "contact_links", "contact_points")
+_REALISED = ("grasp_id", "trial", "nominal", "outcome", "realised_links", "realised_points")
+
+
+def _require(df: pd.DataFrame, cols, what: str) -> None:
+    missing = [c for c in cols if c not in df.columns]
+    if missing:
+        raise InputError(what, f"missing column(s) {missing}", key="columns")
+
+
+def compare_to_plan(executions: pd.DataFrame, candidates: pd.DataFrame, tol: float = MATCH_TOL) -> pd.DataFrame:
+    """Per execution: do the realised contacts follow the plan?
+
+    Parameters
+    ----------
+    executions : DataFrame
+        Executions with the realised columns (rows that ran no physics have no contacts).
+    candidates : DataFrame
+        Their candidates (``contact_links``, ``contact_points``).
+    tol : float
+        m.
+
+    Returns
+    -------
+    DataFrame
+        ``grasp_id``, ``trial``, ``same_links`` (the realised links are the planned
+        ones), ``max_offset_mm`` (largest distance between a planned contact and the
+        realised contact of the same link; NaN where a planned link does not touch) and
+        ``follows_plan`` (same links, every offset within ``tol``).
+    """
+    _require(executions, _REALISED, "executions")
+    _require(candidates, _PLAN, "candidates")
+    plan = {gid: (list(links), np.asarray(pts, dtype=float).reshape(-1, 3))
+            for gid, links, pts in candidates[list(_PLAN)].itertuples(index=False)}
+    rows = []
+    for gid, trial, links, pts in executions[["grasp_id", "trial", "realised_links", "realised_points"]].itertuples(
+            index=False):
+        p_links, p_pts = plan.get(gid, ([], np.zeros((0, 3))))
+        r_links = list(links)
+        r_pts = np.asarray(pts, dtype=float).reshape(-1, 3)
+        same = sorted(r_links) == sorted(p_links) and len(p_links) > 0
+        offsets = []
+        for ln, pp in zip(p_links, p_pts):
+            if ln in r_links:
+                offsets.append(float(np.linalg.norm(r_pts[r_links.index(ln)] - pp)))
+            else:
+                offsets.append(np.nan)
+        worst = float(np.max(offsets)) if offsets and not np.isnan(offsets).any() else np.nan
+        rows.append((gid, int(trial), same, 1000.0 * worst, bool(same and worst <= tol)))
+    return pd.DataFrame(rows, columns=["grasp_id", "trial", "same_links", "max_offset_mm", "follows_plan"])
+
+
+def realised_candidates(executions: pd.DataFrame, candidates: pd.DataFrame) -> pd.DataFrame:
+    """The nominal executions' realised grasps as a candidates table, one row per execution.
+
+    The palm pose and the final joint values are the candidate's (the hand holds the
+    planned posture up to the touch tolerance; the object's shift is in the contacts,
+    which are in the object frame). Executions that ran no physics, or were excluded,
+    are left out: they have no realised grasp.
+
+    Returns
+    -------
+    DataFrame
+        The candidate's columns with ``contact_points``, ``contact_normals``,
+        ``contact_links`` and ``n_contacts`` replaced by the realised ones, plus ``trial``,
+        ``stable_pose``, ``weight_variant`` and ``outcome``.
+    """
+    _require(executions, (*_REALISED, "realised_normals", "stable_pose", "weight_variant"), "executions")
+    nominal = executions[executions["nominal"].astype(bool) & (executions["outcome"] != "excluded")]
+    keep = ["grasp_id", "trial", "stable_pose", "weight_variant", "outcome", "realised_links", "realised_points",
+            "realised_normals"]
+    base = candidates.drop(columns=[c for c in ("contact_points", "contact_normals", "contact_links", "n_contacts")
+                                    if c in candidates.columns])
+    out = nominal[keep].merge(base, on="grasp_id", how="inner", validate="many_to_one")
+    out["contact_links"] = [list(x) for x in out.pop("realised_links")]
+    out["contact_points"] = [np.asarray(x, dtype=float).tolist() for x in out.pop("realised_points")]
+    out["contact_normals"] = [np.asarray(x, dtype=float).tolist() for x in out.pop("realised_normals")]
+    out["n_contacts"] = [len(x) for x in out["contact_links"]]
+    # the posture the hand held at the lift: Q_D1 and Q_D2 of the realised grasp
+    realised_q = nominal.set_index(["grasp_id", "trial"])["realised_q"]
+    out["q_final"] = [list(realised_q.loc[(g, t)]) for g, t in zip(out["grasp_id"], out["trial"])]
+    return out.reset_index(drop=True)
+
+
+#: Columns of ``metrics_realised.parquet`` besides the metrics.
+REALISED_COLUMNS = ("grasp_id", "trial", "stable_pose", "weight_variant", "outcome", "closing_shift_mm",
+                    "contacts_at_lift", "same_links", "max_offset_mm", "follows_plan")
+
+
+def realised_metrics(executions: pd.DataFrame, candidates: pd.DataFrame, properties, hand, **metric_params
+                     ) -> pd.DataFrame:
+    """The seven metrics (and extras) of every nominal execution's realised grasp.
+
+    One row per nominal, non-excluded execution: :data:`REALISED_COLUMNS`, then the
+    columns of :func:`graspqm.metrics.candidate_metrics` computed on the realised
+    contacts and posture (:func:`realised_candidates`).
+    """
+    real = realised_candidates(executions, candidates)
+    if len(real) == 0:
+        m = candidate_metrics(real, properties, hand, **metric_params)
+        cols = {c: pd.Series(dtype=object if c in ("grasp_id", "weight_variant", "outcome") else float)
+                for c in REALISED_COLUMNS}
+        return pd.concat([pd.DataFrame(cols), m.drop(columns=["grasp_id"])], axis=1)
+    m = candidate_metrics(real, properties, hand, **metric_params)
+    cmp = compare_to_plan(executions.merge(real[["grasp_id", "trial"]], on=["grasp_id", "trial"]), candidates)
+    ex = executions.set_index(["grasp_id", "trial"])
+    out = real[["grasp_id", "trial", "stable_pose", "weight_variant", "outcome"]].copy()
+    key = list(zip(out["grasp_id"], out["trial"]))
+    out["closing_shift_mm"] = ex.loc[key, "closing_shift_mm"].to_numpy(float)
+    out["contacts_at_lift"] = ex.loc[key, "contacts_at_lift"].to_numpy(int)
+    out = out.merge(cmp, on=["grasp_id", "trial"], how="left", validate="one_to_one")
+    metrics = m.drop(columns=["grasp_id"]).reset_index(drop=True)
+    metrics.attrs = {}
+    return pd.concat([out.reset_index(drop=True), metrics], axis=1)
+
+
+def run_compute_realised_metrics(executions_path, candidates_path, object_dir, sidecar, out_path, *, params=None,
+                                 log: logging.Logger | None = None) -> pd.DataFrame:
+    """Workflow entry: ``results/{hand}/{object}/metrics_realised.parquet``."""
+    log = log or logging.getLogger(__name__)
+    t0 = time.perf_counter()
+    executions = pd.read_parquet(executions_path)
+    candidates = pd.read_parquet(candidates_path)
+    df = realised_metrics(executions, candidates, load_object(object_dir).properties, load_hand(sidecar),
+                          **dict(params or {}))
+    n_nominal = int((executions["nominal"] & (executions["outcome"] != "excluded")).sum())
+    log.info("%d nominal non-excluded executions -> %d realised grasps in %.2f s; %d follow the plan within "
+             "%.0f mm, median closing shift %.1f mm", n_nominal, len(df), time.perf_counter() - t0,
+             int(df["follows_plan"].sum()) if len(df) else 0, 1000 * MATCH_TOL,
+             float(df["closing_shift_mm"].median()) if len(df) else float("nan"))
+    write_parquet(df, out_path)
+    return df
+
+
+def plan_vs_execution(realised: pd.DataFrame, planned_metrics: pd.DataFrame) -> pd.DataFrame:
+    """Per hand: how far the physics followed the plan over the nominal executions.
+
+    Parameters
+    ----------
+    realised : DataFrame
+        ``metrics_realised`` rows of every pair, with a ``hand`` column.
+    planned_metrics : DataFrame
+        The planned ``metrics`` rows (``grasp_id``, ``force_closure``) of the same pairs.
+
+    Returns
+    -------
+    DataFrame
+        One row per hand: nominal executions, the share with no hand link touching at the
+        lift (all, and among plans in force closure), the share whose realised contacts
+        follow the plan (same links, within :data:`MATCH_TOL`), the median and 90th
+        percentile of ``closing_shift_mm``, and the stable share.
+    """
+    fc = planned_metrics.set_index("grasp_id")["force_closure"]
+    rows = []
+    for hand, g in realised.groupby("hand", sort=True):
+        plan_fc = g["grasp_id"].map(fc).fillna(False).astype(bool)
+        rows.append({
+            "hand": hand,
+            "nominal executions": len(g),
+            "no contact at lift": float((g["contacts_at_lift"] == 0).mean()),
+            "no contact at lift (force-closure plans)": float((g.loc[plan_fc, "contacts_at_lift"] == 0).mean())
+            if plan_fc.any() else float("nan"),
+            "same links": float(g["same_links"].mean()),
+            "follow the plan (5 mm)": float(g["follows_plan"].mean()),
+            "closing shift median (mm)": float(g["closing_shift_mm"].median()),
+            "closing shift p90 (mm)": float(g["closing_shift_mm"].quantile(0.9)),
+            "stable": float((g["outcome"] == "stable").mean()),
+        })
+    return pd.DataFrame(rows)
+
+
+def metric_success_auc(realised: pd.DataFrame, planned_metrics: pd.DataFrame) -> pd.DataFrame:
+    """How well each metric alone ranks stable above unstable nominal executions, planned vs realised.
+
+    The ROC AUC of each of the seven metrics against the execution's outcome (0.5: no
+    better than chance; below 0.5: higher values go with failure), per hand, once with
+    the planned grasp's value and once with the realised grasp's value of the very same
+    executions.
+
+    Returns
+    -------
+    DataFrame
+        ``hand``, ``metric``, ``executions``, ``auc_planned``, ``auc_realised``.
+    """
+    planned = planned_metrics.set_index("grasp_id")
+    rows = []
+    for hand, g in realised.groupby("hand", sort=True):
+        y = (g["outcome"] == "stable").to_numpy()
+        for metric in SEVEN:
+            pv = g["grasp_id"].map(planned[metric]).to_numpy(float)
+            rv = g[metric].to_numpy(float)
+            ok = np.isfinite(pv) & np.isfinite(rv)
+            two = ok.any() and 0 < y[ok].sum() < ok.sum()
+            rows.append({"hand": hand, "metric": metric, "executions": int(ok.sum()),
+                         "auc_planned": float(roc_auc_score(y[ok], pv[ok])) if two else float("nan"),
+                         "auc_realised": float(roc_auc_score(y[ok], rv[ok])) if two else float("nan")})
+    return pd.DataFrame(rows)
+
+
+def preshape_labels(datasets: pd.DataFrame, candidates: pd.DataFrame) -> pd.DataFrame:
+    """Category shares of the labelled clusters per preshape value, per hand.
+
+    A preshape value whose clusters are nearly all Futile says the physics cannot carry
+    out grasps planned from it (or that they are bad grasps): this table shows which.
+
+    Returns
+    -------
+    DataFrame
+        ``hand``, ``preshape`` (a ``pre_*`` column of the candidates), ``value``
+        (degrees for angles), ``clusters``, ``robust``, ``fragile``, ``futile`` (shares).
+    """
+    _require(datasets, ("grasp_id", "hand", "category"), "datasets")
+    clusters = datasets.drop_duplicates("grasp_id")[["grasp_id", "hand", "category"]]
+    pre = [c for c in candidates.columns if c.startswith("pre_")]
+    merged = clusters.merge(candidates[["grasp_id", *pre]], on="grasp_id", how="inner", validate="one_to_one")
+    rows = []
+    for hand, g in merged.groupby("hand", sort=True):
+        for col in pre:
+            if g[col].isna().all():
+                continue
+            values = g[col].to_numpy(float)
+            shown = np.round(np.degrees(values), 1) if col != "pre_aperture" else np.round(values, 3)
+            for v in np.unique(shown[np.isfinite(shown)]):
+                sel = g[shown == v]
+                share = sel["category"].value_counts(normalize=True)
+                rows.append({"hand": hand, "preshape": col, "value": float(v), "clusters": len(sel),
+                             **{k: float(share.get(k, 0.0)) for k in ("robust", "fragile", "futile")}})
+    return pd.DataFrame(rows, columns=["hand", "preshape", "value", "clusters", "robust", "fragile", "futile"])
+
+
+def run_compare_plan_and_execution(realised_paths, metrics_paths, tables: dict, figure, log=None,
+                                   datasets_paths=(), candidates_paths=()) -> dict:
+    """Workflow entry: the plan-vs-execution table, the planned-vs-realised metric AUCs and the
+    label shares per preshape value of the study.
+
+    ``tables``: ``plan_csv``, ``plan_md``, ``auc_csv``, ``auc_md`` (and ``preshape_md``
+    with ``datasets_paths`` and ``candidates_paths``) -> paths; ``figure``: the AUC figure.
+    """
+    log = log or logging.getLogger(__name__)
+    realised = pd.concat([_with_hand(pd.read_parquet(p), p) for p in realised_paths], ignore_index=True)
+    planned = pd.concat([pd.read_parquet(p, columns=["grasp_id", *SEVEN, "force_closure"]) for p in metrics_paths],
+                        ignore_index=True)
+    plan = plan_vs_execution(realised, planned)
+    auc = metric_success_auc(realised, planned)
+    plan.to_csv(tables["plan_csv"], index=False)
+    auc.to_csv(tables["auc_csv"], index=False)
+    write_text("Plan and execution, nominal executions (results/{hand}/{object}/metrics_realised.parquet)\n\n"
+               + markdown_table(plan.round(3)) + "\n", tables["plan_md"])
+    write_text("ROC AUC of each metric alone against stable, nominal executions: planned vs realised grasp\n\n"
+               + markdown_table(auc.round(3)) + "\n", tables["auc_md"])
+    plot_metric_auc(auc, figure)
+    log.info("plan vs execution\n%s", plan.to_string())
+    out = {"plan": plan, "auc": auc}
+    if "preshape_md" in tables:
+        ds = pd.concat([pd.read_parquet(p, columns=["grasp_id", "hand", "category"]) for p in datasets_paths],
+                       ignore_index=True)
+        cands = pd.concat([pd.read_parquet(p) for p in candidates_paths], ignore_index=True)
+        out["preshape"] = pre = preshape_labels(ds, cands)
+        write_text("Label shares of the clusters per preshape value (angles in degrees)\n\n"
+                   + markdown_table(pre.round(3)) + "\n", tables["preshape_md"])
+        log.info("labels per preshape value\n%s", pre.to_string())
+    return out
+
+
+def _with_hand(df: pd.DataFrame, path) -> pd.DataFrame:
+    """The hand of a ``results/{hand}/{object}/metrics_realised.parquet`` table, from its grasp ids."""
+    df = df.copy()
+    df.insert(0, "hand", [g.split(":", 1)[0] for g in df["grasp_id"]] if len(df) else pd.Series(dtype=object))
+    return df

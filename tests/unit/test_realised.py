@@ -1,0 +1,132 @@
+"""graspqm.realised: the realised grasp beside the plan, and its metrics from the planned metrics' code."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from graspqm.errors import InputError
+from graspqm.metrics import SEVEN
+from graspqm.realised import (
+    compare_to_plan,
+    metric_success_auc,
+    plan_vs_execution,
+    realised_candidates,
+    realised_metrics,
+)
+
+
+def _candidates():
+    """Two planned grasps of a unit-ish sphere: three contacts at 120 deg, and two antipodal ones."""
+    r = 0.05
+    ang = np.radians([0, 120, 240])
+    p3 = np.column_stack((r * np.cos(ang), r * np.sin(ang), np.zeros(3)))
+    p2 = np.array([[r, 0, 0], [-r, 0, 0]])
+    rows = []
+    for k, (pts, links) in enumerate(((p3, ["a", "b", "c"]), (p2, ["a", "b"]))):
+        rows.append(dict(grasp_id=f"h:o:{k:05d}", candidate=k, px=0.0, py=0.0, pz=0.2, qx=0.0, qy=0.0, qz=0.0, qw=1.0,
+                         q_final=[0.1, 0.2], n_contacts=len(pts), contact_points=pts.ravel().tolist(),
+                         contact_normals=(-pts / r).ravel().tolist(), contact_links=links))
+    return pd.DataFrame(rows)
+
+
+def _executions(cands, shift=np.zeros(3), drop_link=False):
+    rows = []
+    for c in cands.itertuples():
+        pts = np.asarray(c.contact_points).reshape(-1, 3) + shift
+        links = list(c.contact_links)
+        nrm = np.asarray(c.contact_normals).reshape(-1, 3)
+        if drop_link:
+            pts, nrm, links = pts[1:], nrm[1:], links[1:]
+        for trial, nominal in ((0, True), (1, False)):
+            rows.append(dict(grasp_id=c.grasp_id, trial=trial, nominal=nominal, stable_pose=0, weight_variant="w",
+                             outcome="stable" if c.candidate == 0 else "unstable", contacts_at_lift=len(links),
+                             closing_shift_mm=1000 * float(np.linalg.norm(shift)), realised_links=links,
+                             realised_points=pts.ravel().tolist(), realised_normals=nrm.ravel().tolist(),
+                             realised_q=[0.1, 0.2]))
+    return pd.DataFrame(rows)
+
+
+def test_contacts_where_planned_follow_the_plan():
+    cands = _candidates()
+    cmp = compare_to_plan(_executions(cands), cands)
+    assert cmp["same_links"].all() and cmp["follows_plan"].all()
+    np.testing.assert_allclose(cmp["max_offset_mm"], 0.0, atol=1e-9)
+
+
+def test_an_offset_beyond_the_tolerance_or_a_lost_link_breaks_the_match():
+    cands = _candidates()
+    moved = compare_to_plan(_executions(cands, shift=np.array([0.004, 0.003, 0.0])), cands)  # 5.0 mm
+    np.testing.assert_allclose(moved["max_offset_mm"], 5.0, rtol=1e-9)
+    assert moved["same_links"].all()
+    assert not compare_to_plan(_executions(cands, shift=np.array([0.006, 0.0, 0.0])), cands)["follows_plan"].any()
+    lost = compare_to_plan(_executions(cands, drop_link=True), cands)
+    assert not lost["same_links"].any() and lost["max_offset_mm"].isna().all()
+
+
+def test_realised_candidates_take_only_nominal_executions_with_their_posture():
+    cands = _candidates()
+    ex = _executions(cands)
+    ex.loc[ex["grasp_id"] == "h:o:00001", "outcome"] = "excluded"
+    real = realised_candidates(ex, cands)
+    assert real["grasp_id"].tolist() == ["h:o:00000"] and real["trial"].tolist() == [0]
+    assert real["n_contacts"].tolist() == [3]
+
+
+class _Hand(SimpleNamespace):
+    """Enough of a HandModel for the metrics: two joints, no Jacobian links."""
+
+
+def test_realised_metrics_equal_the_planned_ones_when_the_physics_followed_the_plan(monkeypatch):
+    from graspqm import metrics as M
+
+    cands = _candidates()
+    props = SimpleNamespace(com=np.zeros(3), rho=0.05)
+    hand = _Hand(limits=np.array([[0.0, 1.0], [0.0, 1.0]]), C=np.eye(2))
+    monkeypatch.setattr(M, "contact_jacobians", lambda hand, c, points, links: np.zeros((*points.shape[:2], 3, 2)))
+    planned = M.candidate_metrics(cands, props, hand)
+    real = realised_metrics(_executions(cands), cands, props, hand)
+    assert len(real) == 2
+    both = real.merge(planned, on="grasp_id", suffixes=("", "_plan"))
+    for m in SEVEN:
+        np.testing.assert_allclose(both[m], both[f"{m}_plan"], rtol=1e-9, atol=1e-12)
+    assert both["follows_plan"].all()
+
+
+def test_plan_vs_execution_and_auc_per_hand():
+    real = pd.DataFrame({
+        "hand": ["h"] * 4, "grasp_id": ["g0", "g1", "g2", "g3"], "contacts_at_lift": [3, 0, 2, 3],
+        "same_links": [True, False, True, True], "follows_plan": [True, False, False, True],
+        "closing_shift_mm": [1.0, 9.0, 3.0, 2.0], "outcome": ["stable", "unstable", "unstable", "stable"],
+        **{m: [0.9, 0.1, 0.2, 0.8] for m in SEVEN}})
+    planned = pd.DataFrame({"grasp_id": ["g0", "g1", "g2", "g3"], "force_closure": [True, True, False, True],
+                            **{m: [0.1, 0.9, 0.8, 0.2] for m in SEVEN}})
+    t = plan_vs_execution(real, planned).iloc[0]
+    assert t["nominal executions"] == 4
+    assert t["no contact at lift"] == pytest.approx(0.25)
+    assert t["no contact at lift (force-closure plans)"] == pytest.approx(1 / 3)
+    assert t["follow the plan (5 mm)"] == pytest.approx(0.5)
+    assert t["closing shift median (mm)"] == pytest.approx(2.5)
+    auc = metric_success_auc(real, planned)
+    assert (auc["auc_realised"] == 1.0).all() and (auc["auc_planned"] == 0.0).all()
+
+
+def test_missing_realised_columns_are_named():
+    cands = _candidates()
+    with pytest.raises(InputError, match="realised_points"):
+        compare_to_plan(_executions(cands).drop(columns=["realised_points"]), cands)
+
+
+def test_preshape_labels_count_each_cluster_once_per_value():
+    from graspqm.realised import preshape_labels
+
+    ds = pd.DataFrame({"grasp_id": ["a", "a", "b", "c"], "hand": "h",
+                       "category": ["robust", "robust", "futile", "futile"]})
+    cands = pd.DataFrame({"grasp_id": ["a", "b", "c"], "pre_aperture": [0.0, 0.3, 0.3],
+                          "pre_spread": np.radians([0.0, 60.0, 60.0])})
+    t = preshape_labels(ds, cands).set_index(["preshape", "value"])
+    assert t.loc[("pre_aperture", 0.3), "clusters"] == 2 and t.loc[("pre_aperture", 0.3), "futile"] == 1.0
+    assert t.loc[("pre_spread", 0.0), "robust"] == 1.0
