@@ -752,6 +752,36 @@ def check_hand(model: HandModel) -> None:
     make_rule(model)  # the closing strategy's own requirements on the fingers' joints
 
 
+def joint_caps(hand) -> tuple[np.ndarray, np.ndarray]:
+    """Each joint's force/torque cap (N*m or N) before the grip scale, and which joints close.
+
+    One source of truth: a close DOF's ``max_effort`` in the sidecar is the cap of the
+    joints it drives one to one (coupling ratio +-1); a coupled joint at another ratio
+    keeps its URDF ``effort``. A URDF ``effort`` that differs from the sidecar's is
+    overruled, with a warning naming both files. Joints with neither get 1.
+    """
+    efforts = np.asarray(hand.efforts, dtype=float).copy()
+    close = np.zeros(len(efforts), dtype=bool)
+    for d in hand.dofs:
+        for jn, (ratio, _) in d.joints.items():
+            i = hand.joint_names.index(jn)
+            urdf = efforts[i]
+            has_urdf = bool(np.isfinite(urdf) and urdf > 0)
+            if d.role == "close":
+                close[i] = True
+                if d.max_effort is not None and abs(abs(ratio) - 1.0) < 1e-9:
+                    if has_urdf and not math.isclose(urdf, d.max_effort, rel_tol=1e-6):
+                        logging.getLogger("graspqm.hands").warning("%s: joint %s: the sidecar's dofs.%s.max_effort %.4g overrules the effort %.4g "
+                                    "of %s", hand.sidecar_path, jn, d.name, d.max_effort, urdf, hand.urdf_path)
+                    efforts[i] = float(d.max_effort)
+                    continue
+                if not has_urdf:
+                    efforts[i] = float(d.max_effort or 1.0)
+            elif not has_urdf:
+                efforts[i] = 1.0
+    return efforts, close
+
+
 # --------------------------------------------------------------------------- summary
 
 
@@ -843,6 +873,8 @@ def run_check_hand(sidecar: str | os.PathLike, out_json: str | os.PathLike,
     if missing:
         raise InputError(model.urdf_path, f"pybullet does not see joints {missing}", "joint")
     summary["pybullet_joint_index"] = idx
+    caps, _ = joint_caps(model)  # warns where the sidecar's max_effort overrules the URDF's effort
+    summary["force_caps"] = dict(zip(model.joint_names, [float(c) for c in caps]))
     log.info("hand %s: %d movable joints, %d DOFs (%s), %d links, %.3f kg, closing %s",
              model.name, model.n_q, model.n_a, ", ".join(f"{d.name}:{d.role}" for d in model.dofs),
              len(model.link_names), model.total_mass, model.closing.strategy)

@@ -21,7 +21,7 @@ from graspqm.hands import load_hand
 from graspqm.objects import load_object, run_prepare_object
 from graspqm.realised import compare_to_plan
 from graspqm.simulation import Protocol, Trial, World, execute
-from graspqm.simulation.world import joint_caps
+from graspqm.hands import joint_caps
 
 REPO = Path(__file__).resolve().parents[2]
 G = 9.81
@@ -96,7 +96,7 @@ def test_the_sidecar_max_effort_overrules_the_urdf_effort_with_a_warning(tmp_pat
     sidecar.write_text(yaml.safe_dump(data))
     hand = load_hand(sidecar)
     assert np.all(hand.efforts != 30.0)  # the URDF says otherwise
-    with caplog.at_level(logging.WARNING, logger="graspqm.simulation"):
+    with caplog.at_level(logging.WARNING, logger="graspqm.hands"):
         caps, close = joint_caps(hand)
     np.testing.assert_allclose(caps, 30.0)
     assert close.all()

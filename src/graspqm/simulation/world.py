@@ -25,6 +25,7 @@ import numpy as np
 import pybullet as p
 
 from ..errors import InputError
+from ..hands import joint_caps
 
 LOG = logging.getLogger("graspqm.simulation")
 
@@ -74,36 +75,6 @@ def tilt(up0: Sequence[float], orn: Sequence[float]) -> float:
     up = p.getMatrixFromQuaternion(orn)
     c = up0[0] * up[6] + up0[1] * up[7] + up0[2] * up[8]
     return math.acos(max(-1.0, min(1.0, c)))
-
-
-def joint_caps(hand) -> tuple[np.ndarray, np.ndarray]:
-    """Each joint's force/torque cap (N*m or N) before the grip scale, and which joints close.
-
-    One source of truth: a close DOF's ``max_effort`` in the sidecar is the cap of the
-    joints it drives one to one (coupling ratio +-1); a coupled joint at another ratio
-    keeps its URDF ``effort``. A URDF ``effort`` that differs from the sidecar's is
-    overruled, with a warning naming both files. Joints with neither get 1.
-    """
-    efforts = np.asarray(hand.efforts, dtype=float).copy()
-    close = np.zeros(len(efforts), dtype=bool)
-    for d in hand.dofs:
-        for jn, (ratio, _) in d.joints.items():
-            i = hand.joint_names.index(jn)
-            urdf = efforts[i]
-            has_urdf = bool(np.isfinite(urdf) and urdf > 0)
-            if d.role == "close":
-                close[i] = True
-                if d.max_effort is not None and abs(abs(ratio) - 1.0) < 1e-9:
-                    if has_urdf and not math.isclose(urdf, d.max_effort, rel_tol=1e-6):
-                        LOG.warning("%s: joint %s: the sidecar's dofs.%s.max_effort %.4g overrules the effort %.4g "
-                                    "of %s", hand.sidecar_path, jn, d.name, d.max_effort, urdf, hand.urdf_path)
-                    efforts[i] = float(d.max_effort)
-                    continue
-                if not has_urdf:
-                    efforts[i] = float(d.max_effort or 1.0)
-            elif not has_urdf:
-                efforts[i] = 1.0
-    return efforts, close
 
 
 class World:
