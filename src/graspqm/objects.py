@@ -69,14 +69,15 @@ _FLAT_RTOL = 1e-6
 # loading
 
 
-def load_mesh(path: str | os.PathLike, scale: float = 1.0) -> trimesh.Trimesh:
+def load_mesh(path: str | os.PathLike, scale: float = 1.0, allow_any_size: bool = False) -> trimesh.Trimesh:
     """Load a mesh file (OBJ, STL, PLY, anything trimesh reads), scaled to metres.
 
     A file holding a scene is concatenated into one mesh. A mesh that is not
     watertight is repaired (merge vertices, fill holes, fix normals); when it is still
-    open its mass properties must come from its convex hull, which is flagged (and
-    logged as a warning). The flags are in ``mesh.metadata["graspqm"]``:
-    ``watertight``, ``repaired``, ``mass_from_hull``.
+    open its mass properties must come from its convex hull. Every repair and every
+    oddity is logged as a WARNING naming the file, and listed by code in
+    ``mesh.metadata["graspqm"]["warnings"]`` (see :data:`MESH_WARNINGS`). The other
+    flags there: ``watertight``, ``repaired``, ``mass_from_hull``, ``n_bodies``.
 
     Parameters
     ----------
@@ -84,6 +85,8 @@ def load_mesh(path: str | os.PathLike, scale: float = 1.0) -> trimesh.Trimesh:
         Mesh file.
     scale : float
         Factor from the file's units to metres (0.001 for millimetres).
+    allow_any_size : bool
+        Accept a largest extent outside :data:`SIZE_LIMITS` (after scaling).
 
     Returns
     -------
@@ -94,7 +97,8 @@ def load_mesh(path: str | os.PathLike, scale: float = 1.0) -> trimesh.Trimesh:
     ------
     InputError
         Missing, empty or unreadable file; no faces; NaN or infinite vertices; a flat
-        mesh (all vertices in one plane); a scale that is not a positive number.
+        mesh (all vertices in one plane); a scale that is not a positive number; a
+        largest extent outside the hard size limits (unless ``allow_any_size``).
     """
     path = Path(path)
     if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
@@ -120,33 +124,86 @@ def load_mesh(path: str | os.PathLike, scale: float = 1.0) -> trimesh.Trimesh:
 
     mesh = trimesh.Trimesh(vertices=vertices * float(scale), faces=faces, process=True)
     _check_not_flat(mesh, path)
+    warnings: dict[str, str] = {}
+    _check_size(mesh, path, float(scale), allow_any_size, warnings)
 
     repaired = False
     if not mesh.is_watertight:
+        n_faces = len(mesh.faces)
         mesh.merge_vertices()
         trimesh.repair.fill_holes(mesh)
+        if len(mesh.faces) > n_faces:
+            warnings["holes_filled"] = (f"mesh is open; {len(mesh.faces) - n_faces} faces added to fill its holes "
+                                        "(check the mesh: its mass properties depend on the filling)")
+        volume_before = mesh.volume if mesh.is_watertight else None
         trimesh.repair.fix_normals(mesh)
+        if volume_before is not None and volume_before < 0:
+            warnings["inverted_faces"] = "mesh was inside out (its faces wound inwards); faces inverted"
         repaired = True
     elif not mesh.is_winding_consistent or mesh.volume < 0:
+        inside_out = bool(mesh.is_winding_consistent and mesh.volume < 0)
         trimesh.repair.fix_normals(mesh)
+        warnings["inverted_faces"] = (
+            "mesh was inside out (its faces wound inwards); faces inverted" if inside_out
+            else "faces were inconsistently wound; winding repaired")
         repaired = True
     watertight = bool(mesh.is_watertight)
-    if repaired and watertight:
-        LOG.info("%s: mesh was open or inconsistently wound; repaired", path)
     if not watertight:
-        LOG.warning(
-            "%s: mesh is not watertight even after repair; mass properties and stable "
-            "poses use its convex hull",
-            path,
-        )
+        warnings["hull_fallback"] = ("mesh is not watertight even after repair; mass properties and stable "
+                                     "poses use its convex hull")
+    n_bodies = int(mesh.body_count)
+    if n_bodies > 1:
+        warnings["disjoint_parts"] = (f"mesh has {n_bodies} disjoint parts; they are treated as one rigid object "
+                                      "(give one object per file if they are separate things)")
+    for message in warnings.values():
+        LOG.warning("%s: %s", path, message)
     mesh.metadata["graspqm"] = {
         "source": str(path),
         "scale": float(scale),
         "watertight": watertight,
         "repaired": repaired,
         "mass_from_hull": not watertight,
+        "n_bodies": n_bodies,
+        "warnings": sorted(warnings),
     }
     return mesh
+
+
+#: Largest extent of an object after scaling, metres: outside ``warn`` a warning,
+#: outside ``error`` an error unless the object says ``allow_any_size: true``.
+SIZE_LIMITS = {"warn": (0.005, 1.0), "error": (0.001, 5.0)}
+
+#: Codes of the warnings :func:`load_mesh` can give (``mesh.metadata["graspqm"]["warnings"]``).
+MESH_WARNINGS = ("unusual_size", "holes_filled", "inverted_faces", "hull_fallback", "disjoint_parts")
+
+# File units a mesh is commonly written in, as scale factors to metres.
+_UNITS_TO_M = {"millimetres": 0.001, "centimetres": 0.01, "inches": 0.0254}
+
+
+def _suggest_scale(extent: float, scale: float) -> str:
+    """A hint naming the ``scale`` that brings ``extent`` (m) into the plausible range."""
+    lo, hi = SIZE_LIMITS["warn"]
+    raw = extent / scale
+    for unit, factor in _UNITS_TO_M.items():
+        if lo <= raw * factor <= hi and not math.isclose(factor, scale):
+            return f"if the file is in {unit}, set `scale: {factor}` (largest extent {raw * factor * 1000:.4g} mm)"
+    return "set the object's `scale` (file units -> metres)"
+
+
+def _check_size(mesh: trimesh.Trimesh, path: Path, scale: float, allow_any_size: bool,
+                warnings: dict[str, str]) -> None:
+    """Warn or raise when the object's largest extent (m) is implausible for a graspable object."""
+    extent = float(np.max(mesh.extents))
+    (wlo, whi), (elo, ehi) = SIZE_LIMITS["warn"], SIZE_LIMITS["error"]
+    if wlo <= extent <= whi:
+        return
+    what = (f"largest extent is {extent:.4g} m after scale {scale:g}, outside the plausible "
+            f"{wlo * 1000:g} mm - {whi:g} m of a graspable object")
+    hint = _suggest_scale(extent, scale)
+    if not (elo <= extent <= ehi) and not allow_any_size:
+        raise InputError(path, f"{what}; {hint}, or set `allow_any_size: true` for the object to accept it",
+                         key="scale")
+    warnings["unusual_size"] = f"{what}; {hint}"
 
 
 def _check_not_flat(mesh: trimesh.Trimesh, path: Path) -> None:
@@ -268,6 +325,8 @@ class ObjectProperties:
     convex : dict
         ``method`` ("hull" or "coacd"), ``n_parts``, ``volume`` (sum over parts),
         ``params``, ``cache_key``.
+    warnings : list of str
+        Codes of the warnings the mesh raised (:data:`MESH_WARNINGS`), also in the log.
     """
 
     name: str
@@ -289,6 +348,7 @@ class ObjectProperties:
     stable_pose_floor: float
     stable_pose_coverage: float
     convex: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain JSON-ready dict (arrays as nested lists)."""
@@ -385,6 +445,59 @@ def make_variant(
     )
 
 
+#: Hull faces above which stable poses are computed on a simplified hull, and the
+#: simplified hull's size. trimesh's toppling graph costs 0.1-0.5 s for the bundled
+#: objects' hulls (<= 1,700 faces) but grows faster than the face count: 9 s for a
+#: 5,120-face sphere, 18 minutes were not enough for a 327,680-face one.
+MAX_POSE_HULL_FACES = 2000
+POSE_HULL_TARGET_FACES = 600
+
+
+def bounded_hull(mesh: trimesh.Trimesh, max_faces: int = MAX_POSE_HULL_FACES,
+                 target_faces: int = POSE_HULL_TARGET_FACES) -> trimesh.Trimesh | None:
+    """A small convex hull approximating ``mesh``'s, or None when its own has at most ``max_faces`` faces.
+
+    The mesh's vertices are clustered on a grid (one per cell: the one farthest from
+    their centroid), the grid coarsened until the hull of the kept vertices has at most
+    ``target_faces`` faces. It lies inside the true hull, within about one cell of it.
+    The exact hull is only computed for meshes of at most :data:`_EXACT_HULL_VERTICES`
+    vertices (qhull on 160,000 points of a sphere takes seconds).
+    """
+    from scipy.spatial import ConvexHull
+
+    v = np.asarray(mesh.vertices, dtype=float)
+    if len(v) <= _EXACT_HULL_VERTICES and len(ConvexHull(v).simplices) <= max_faces:
+        return None
+    far = np.linalg.norm(v - v.mean(axis=0), axis=1)
+    v_sorted = v[np.argsort(-far, kind="stable")]
+    cell = float(np.ptp(v, axis=0).max()) / 32.0
+    while True:
+        keys = np.floor((v_sorted - v_sorted.min(axis=0)) / cell).astype(np.int64)
+        _, first = np.unique(keys, axis=0, return_index=True)
+        simple = trimesh.convex.convex_hull(v_sorted[np.sort(first)])
+        if len(simple.faces) <= target_faces:
+            return simple
+        cell *= 1.25
+
+
+_EXACT_HULL_VERTICES = 20000
+
+
+def _resting_transforms(mesh: trimesh.Trimesh, com: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """trimesh's stable poses of ``mesh`` (on a bounded hull when its own is large), resting on z = 0."""
+    simple = bounded_hull(mesh)
+    if simple is None:  # trimesh works on the hull itself
+        return trimesh.poses.compute_stable_poses(mesh, center_mass=com, sigma=0.0, n_samples=1, seed=0)
+    LOG.warning("stable poses: the mesh's convex hull is large (%d vertices); computed on a simplified hull "
+                "of %d faces", len(mesh.vertices), len(simple.faces))
+    transforms, probs = trimesh.poses.compute_stable_poses(simple, center_mass=com, sigma=0.0, n_samples=1, seed=0)
+    transforms = np.asarray(transforms, dtype=float).reshape(-1, 4, 4).copy()
+    v = np.asarray(mesh.vertices, dtype=float)
+    for tf in transforms:  # rest the true mesh on the table (the simplified hull lies inside it)
+        tf[2, 3] = -float(np.min(v @ tf[2, :3]))
+    return transforms, np.asarray(probs, dtype=float)
+
+
 def stable_poses(
     mesh: trimesh.Trimesh,
     com: np.ndarray,
@@ -394,6 +507,12 @@ def stable_poses(
     keep_upright: bool = True,
 ) -> tuple[list[StablePose], float]:
     """Resting poses on a table and their probabilities (trimesh.poses).
+
+    Stable poses depend on the convex hull only, which trimesh works on; a hull of
+    more than :data:`MAX_POSE_HULL_FACES` faces (a finely tessellated convex object:
+    the cost grows faster than the face count) is replaced by the hull of a
+    vertex-clustered copy of it, so any face count finishes in seconds
+    (:func:`bounded_hull`).
 
     Facets whose resting normals are within ``merge_deg`` of a neighbour's are one
     pose (chained), so the facets of a tessellated curved side count together; the
@@ -416,7 +535,7 @@ def stable_poses(
     coverage : float
         Sum of the raw probabilities kept.
     """
-    transforms, probs = trimesh.poses.compute_stable_poses(mesh, center_mass=com, sigma=0.0, n_samples=1, seed=0)
+    transforms, probs = _resting_transforms(mesh, com)
     transforms = np.asarray(transforms, dtype=float).reshape(-1, 4, 4)
     probs = np.asarray(probs, dtype=float)
     # row 2 of each rotation: the object-frame direction that points up from the table
@@ -622,6 +741,7 @@ def prepare_object(
     stable_pose_merge_deg: float = 15.0,
     keep_upright_pose: bool = True,
     mesh: trimesh.Trimesh | None = None,
+    allow_any_size: bool = False,
 ) -> tuple[trimesh.Trimesh, ObjectProperties]:
     """Load and measure an object (no convex decomposition, nothing written).
 
@@ -649,6 +769,8 @@ def prepare_object(
         Keep the modelled pose (base down) whenever it is stable, even below the floor.
     mesh : trimesh.Trimesh, optional
         The already loaded mesh (from :func:`load_mesh`), to skip reading the file.
+    allow_any_size : bool
+        Accept an object of any size (see :func:`load_mesh`).
 
     Returns
     -------
@@ -658,7 +780,7 @@ def prepare_object(
         With an empty ``convex`` entry.
     """
     if mesh is None:
-        mesh = load_mesh(mesh_path, scale)
+        mesh = load_mesh(mesh_path, scale, allow_any_size)
     flags = mesh.metadata.get("graspqm", {})
     from_hull = bool(flags.get("mass_from_hull", not mesh.is_watertight))
     if not (0.0 <= stable_pose_floor < 1.0):
@@ -698,6 +820,7 @@ def prepare_object(
         stable_poses=poses,
         stable_pose_floor=float(stable_pose_floor),
         stable_pose_coverage=coverage,
+        warnings=list(flags.get("warnings", [])),
     )
     return mesh, props
 
@@ -719,6 +842,7 @@ def run_prepare_object(
     mesh_out: str | os.PathLike | None = None,
     convex_out: str | os.PathLike | None = None,
     properties_out: str | os.PathLike | None = None,
+    allow_any_size: bool = False,
     log: logging.Logger | None = None,
 ) -> ObjectProperties:
     """The objects stage for one object: write mesh, convex parts and properties.
@@ -731,13 +855,14 @@ def run_prepare_object(
     log = log or LOG
     out = Path(out_dir)
     t0 = time.perf_counter()
-    mesh = load_mesh(mesh_path, scale)
+    mesh = load_mesh(mesh_path, scale, allow_any_size)
     t_load = time.perf_counter() - t0
     flags = mesh.metadata["graspqm"]
     log.info(
-        "%s: %d vertices, %d faces, extents %s mm, watertight=%s repaired=%s (%.2f s)",
+        "%s: %d vertices, %d faces, extents %s mm, watertight=%s repaired=%s, %d warnings%s (%.2f s)",
         mesh_path, len(mesh.vertices), len(mesh.faces), np.round(mesh.extents * 1000, 1).tolist(),
-        flags["watertight"], flags["repaired"], t_load,
+        flags["watertight"], flags["repaired"], len(flags["warnings"]),
+        f" ({', '.join(flags['warnings'])})" if flags["warnings"] else "", t_load,
     )
     t1 = time.perf_counter()
     mesh, props = prepare_object(

@@ -347,3 +347,35 @@ def test_run_prepare_object_writes_what_load_object_reads(tmp_path):
 def test_load_object_names_the_missing_file(tmp_path):
     with pytest.raises(InputError, match=r"properties\.json: file not found"):
         load_object(tmp_path)
+
+
+# ----------------------------------------------------------------------------------
+# bounded stable poses
+
+
+def test_stable_poses_of_a_327680_face_sphere_finish_in_seconds_and_rest_on_the_table():
+    import time
+
+    sphere = trimesh.creation.icosphere(subdivisions=7, radius=0.05)
+    assert len(sphere.faces) >= 200_000
+    t0 = time.perf_counter()
+    poses, coverage = objects.stable_poses(sphere, np.zeros(3), floor=0.0, max_poses=6)
+    seconds = time.perf_counter() - t0
+    assert seconds < 30.0  # trimesh on the full hull: not done after 18 minutes
+    assert 1 <= len(poses) <= 6 and 0.0 < coverage <= 1.0 + 1e-9
+    for pose in poses:
+        rested = trimesh.transform_points(sphere.vertices, pose.transform)
+        assert rested[:, 2].min() == pytest.approx(0.0, abs=1e-9)  # the true mesh touches z = 0
+        np.testing.assert_allclose(pose.transform[:2, 3], 0.0, atol=1e-9)  # com above the origin
+
+
+def test_a_small_hull_is_used_as_is_and_a_large_one_is_simplified():
+    box = trimesh.creation.box((0.1, 0.06, 0.04))
+    assert objects.bounded_hull(box) is None
+    sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.05)  # hull of 20,480 faces
+    simple = objects.bounded_hull(sphere)
+    assert simple is not None and len(simple.faces) <= objects.POSE_HULL_TARGET_FACES
+    assert simple.is_convex
+    # inside the true hull, and close to it
+    assert np.linalg.norm(simple.vertices, axis=1).max() <= 0.05 + 1e-12
+    assert simple.volume > 0.9 * sphere.volume

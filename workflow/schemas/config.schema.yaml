@@ -41,6 +41,11 @@ properties:
           exclusiveMinimum: 0
           default: 1.0
           description: Mesh units to metres (0.001 for a mesh in millimetres).
+        allow_any_size:
+          type: boolean
+          description: >
+            Accept a largest extent (after scale) outside 1 mm - 5 m; without it such an object stops
+            the run (outside 5 mm - 1 m it is only a warning).
         friction:
           type: number
           minimum: 0

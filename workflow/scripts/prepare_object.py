@@ -23,5 +23,6 @@ run_prepare_object(
     mesh_out=out.mesh,
     convex_out=out.convex,
     properties_out=out.properties,
+    allow_any_size=obj.get("allow_any_size", False),
     log=log,
 )
