@@ -4,6 +4,8 @@ import os
 
 from snakemake.utils import min_version, validate
 
+from graspqm.configcheck import check_config, config_path, validate_config
+
 min_version("9.0")
 
 
@@ -15,7 +17,12 @@ if not workflow.overwrite_configfiles:
 
 
 
+# Checked before any job: a schema error or a dangling reference (an object, a weight variant, a sidecar,
+# a hand that does not load) stops even `snakemake -n`, with one short message naming the file and key.
+CONFIG_FILE = ", ".join(map(str, workflow.overwrite_configfiles)) or os.path.join(workflow.basedir, "config/config.yaml")
+validate_config(config, os.path.join(workflow.basedir, "workflow/schemas/config.schema.yaml"), CONFIG_FILE)
 validate(config, "workflow/schemas/config.schema.yaml")
+check_config(config, CONFIG_FILE, resolve=lambda p: config_path(p, workflow.basedir))
 
 
 report: "workflow/report/workflow.rst"
