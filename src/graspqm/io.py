@@ -55,13 +55,61 @@ def write_text(text: str, path: str | os.PathLike) -> None:
         tmp.write_text(text)
 
 
+#: Said of every unreadable file a workflow rule may have written.
+REMAKE_HINT = "if the workflow wrote it, delete it and rerun snakemake, which makes it again"
+
+
+def read_parquet(path: str | os.PathLike, columns: list[str] | None = None):
+    """Read a Parquet table; a missing, truncated or corrupt file is an :class:`InputError` naming it.
+
+    Parameters
+    ----------
+    path : path-like
+    columns : list of str, optional
+        Read only these; a file lacking one of them is an error naming the columns.
+    """
+    import pandas as pd
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "file not found")
+    try:
+        schema = pq.read_schema(path)
+    except (pa.ArrowException, OSError) as e:
+        raise InputError(path, f"unreadable Parquet file, truncated or corrupt ({type(e).__name__}: {e}); "
+                         f"{REMAKE_HINT}") from None
+    if columns is not None:
+        missing = [c for c in columns if c not in schema.names]
+        if missing:
+            raise InputError(path, f"table lacks column(s) {missing}; {REMAKE_HINT}", key="columns")
+    try:
+        return pd.read_parquet(path, columns=columns)
+    except (pa.ArrowException, OSError) as e:
+        raise InputError(path, f"unreadable Parquet file, truncated or corrupt ({type(e).__name__}: {e}); "
+                         f"{REMAKE_HINT}") from None
+
+
+def read_csv(path: str | os.PathLike, **kwargs):
+    """``pandas.read_csv``; a missing, empty or malformed file is an :class:`InputError` naming it."""
+    import pandas as pd
+
+    try:
+        return pd.read_csv(path, **kwargs)
+    except FileNotFoundError:
+        raise InputError(path, "file not found") from None
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as e:
+        raise InputError(path, f"unreadable CSV file ({type(e).__name__}: {e}); {REMAKE_HINT}") from None
+
+
 def read_json(path: str | os.PathLike) -> Any:
     try:
         return json.loads(Path(path).read_text())
     except FileNotFoundError:
         raise InputError(path, "file not found") from None
-    except json.JSONDecodeError as e:
-        raise InputError(path, f"not valid JSON: {e}") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise InputError(path, f"not valid JSON ({e}); {REMAKE_HINT}") from None
 
 
 def read_yaml(path: str | os.PathLike) -> Any:

@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import InputError
+from .io import read_parquet
 from .metrics import SEVEN
 
 #: Normalised feature columns of the paper's seven metrics.
@@ -201,8 +202,8 @@ def run_build_dataset(executions_paths, metrics_paths, out_dataset, out_labels, 
     from .io import write_parquet
 
     log = log or logging.getLogger(__name__)
-    executions = [pd.read_parquet(p) for p in executions_paths]
-    metrics = [pd.read_parquet(p) for p in metrics_paths]
+    executions = [read_parquet(p) for p in executions_paths]
+    metrics = [read_parquet(p) for p in metrics_paths]
     dataset, summary = build_dataset(executions, metrics, sources=[str(p) for p in executions_paths])
     n_exec = sum(len(e) for e in executions)
     log.info("%d executions -> %d dataset rows (%d excluded)", n_exec, len(dataset), n_exec - len(dataset))

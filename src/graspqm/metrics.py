@@ -20,6 +20,7 @@ import pandas as pd
 from scipy.spatial import ConvexHull, QhullError
 
 from .errors import InputError
+from .io import read_parquet
 
 log = logging.getLogger(__name__)
 
@@ -608,7 +609,7 @@ def run_compute_metrics(candidates_path, object_dir, sidecar, out_path, *, param
     if unknown:
         raise InputError(None, f"unknown key(s) {sorted(unknown)}", key="metrics")
     t0 = time.perf_counter()
-    candidates = pd.read_parquet(candidates_path)
+    candidates = read_parquet(candidates_path)
     obj = load_object(object_dir)
     hand = load_hand(sidecar)
     df = candidate_metrics(candidates, obj.properties, hand, **params)

@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import InputError
+from .io import read_parquet
 
 log = logging.getLogger(__name__)
 
@@ -94,7 +95,7 @@ def rank_grasps(
     if hand.name not in meta["graspqm_hands"]:
         raise InputError(model_uri, f"the model was trained for hand(s) {meta['graspqm_hands']}, not {hand.name!r}",
                          key="hand")
-    thresholds = pd.read_parquet(thresholds_path)
+    thresholds = read_parquet(thresholds_path)
     thresholds = thresholds[thresholds["hand"] == hand.name]
     if thresholds.empty:
         raise InputError(thresholds_path, f"no thresholds for hand {hand.name!r}", key="hand")

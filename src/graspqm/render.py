@@ -33,7 +33,7 @@ import pandas as pd
 from scipy.spatial.transform import Rotation
 
 from .errors import InputError
-from .io import atomic_path
+from .io import atomic_path, read_parquet
 from .report import CATEGORIES, CATEGORY_COLOURS, hex_to_rgb
 
 log = logging.getLogger(__name__)
@@ -577,10 +577,10 @@ def render_hand_examples(hand_sidecar: str | os.PathLike, candidates: Sequence[s
     from .objects import load_object
 
     hand = load_hand(hand_sidecar)
-    cands = pd.concat([pd.read_parquet(p) for p in candidates], ignore_index=True) if candidates else pd.DataFrame()
+    cands = pd.concat([read_parquet(p) for p in candidates], ignore_index=True) if candidates else pd.DataFrame()
     if "hand" in cands.columns:
         cands = cands[cands["hand"] == hand.name]
-    ds = pd.concat([pd.read_parquet(p, columns=None) for p in datasets], ignore_index=True)
+    ds = pd.concat([read_parquet(p, columns=None) for p in datasets], ignore_index=True)
     if "hand" in ds.columns:
         ds = ds[ds["hand"] == hand.name]
     examples = pick_examples(cands, cluster_categories(ds, ", ".join(map(str, datasets))), n_per_category, seed)
@@ -864,10 +864,10 @@ def render_example_execution(hand_sidecar: str | os.PathLike, candidates: str | 
 
     hand = load_hand(hand_sidecar)
     obj = load_object(_object_folder(object_dir))
-    cands = pd.read_parquet(candidates)
+    cands = read_parquet(candidates)
     cats = None
     if datasets:
-        cats = cluster_categories(pd.concat([pd.read_parquet(p) for p in datasets], ignore_index=True))
+        cats = cluster_categories(pd.concat([read_parquet(p) for p in datasets], ignore_index=True))
     row, states = execution_example(hand, obj, cands, cats, category, lift_height, seed)
     with _atomic_dir(out_dir) as tmp:
         return [Path(out_dir) / q.name for q in

@@ -30,7 +30,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import InputError
-from .io import atomic_path, write_text
+from .io import atomic_path, read_csv, read_parquet, write_text
 from .labels import BINARY, CATEGORIES, OUTCOMES, SEVEN, SEVEN_NORM  # noqa: F401 (SEVEN re-exported)
 
 log = logging.getLogger(__name__)
@@ -346,7 +346,7 @@ def plot_failure_modes(executions: pd.DataFrame, path: str | os.PathLike, source
 def read_confusion(path: str | os.PathLike) -> pd.DataFrame:
     """A confusion matrix CSV (true labels as rows, predicted as columns, first column the index)."""
     try:
-        df = pd.read_csv(path, index_col=0)
+        df = read_csv(path, index_col=0)
     except FileNotFoundError:
         raise InputError(path, "file not found") from None
     if df.shape[0] != df.shape[1] or df.shape[0] == 0:
@@ -669,15 +669,16 @@ def write_run_summary(summary: RunSummary, csv: str | os.PathLike | None = None,
 
 
 def _read_parquet(path, columns=None) -> pd.DataFrame:
-    try:
-        if columns is not None:
-            import pyarrow.parquet as pq
+    """The table, or those of ``columns`` it has; an unreadable file is an InputError naming it."""
+    if columns is not None:
+        import pyarrow.parquet as pq
 
+        try:
             have = set(pq.read_schema(path).names)
-            columns = [c for c in columns if c in have]
-        return pd.read_parquet(path, columns=columns)
-    except FileNotFoundError:
-        raise InputError(path, "file not found") from None
+        except Exception:  # missing or corrupt: read_parquet says which, naming the file
+            return read_parquet(path)
+        columns = [c for c in columns if c in have]
+    return read_parquet(path, columns)
 
 
 def concat_tables(paths: Sequence[str | os.PathLike], columns: Sequence[str] | None = None,
@@ -718,7 +719,7 @@ def _correlation_of(path) -> tuple[str, pd.DataFrame]:
     """(hand, matrix) from ``results/{hand}/metric_correlation.parquet`` (or a CSV with the index first)."""
     p = Path(path)
     if p.suffix == ".csv":
-        df = pd.read_csv(p, index_col=0)
+        df = read_csv(p, index_col=0)
     else:
         df = _read_parquet(p)
         # Parquet may keep the index as a column: put the metric names back as the index
@@ -794,7 +795,7 @@ def build_figures(inputs: Mapping[str, Sequence[str | os.PathLike]],
             done[name] = plot_confusion_matrices({_confusion_title(p): read_confusion(p) for p in ins["confusions"]
                                                   if Path(p).stat().st_size > 0}, out)
         elif name in ("table1", "table2"):
-            tables = [pd.read_csv(p) for p in ins[name]]
+            tables = [read_csv(p) for p in ins[name]]
             title = {"table1": "Table I: one metric as the feature (Barrett)",
                      "table2": "Table II: all seven metrics, both hands"}[name]
             done[name] = plot_paper_comparison(pd.concat(tables, ignore_index=True), out, title=title,

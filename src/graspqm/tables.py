@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .io import write_text
+from .io import read_parquet, write_text
 from .labels import SEVEN
 from .models import PAPER_CLASSIFIERS
 
@@ -300,7 +300,7 @@ def run_make_tables(results_paths, out_dir, *, table1_dataset=None, table2_datas
     """Workflow entry: gather every model job's results; write ``results.parquet`` and the tables."""
     from .io import write_parquet
 
-    results = pd.concat([pd.read_parquet(p) for p in results_paths], ignore_index=True)
+    results = pd.concat([read_parquet(p) for p in results_paths], ignore_index=True)
     write_parquet(results, Path(out_dir) / "model_results.parquet")
     ok = results["status"].eq("ok") if "status" in results else pd.Series(True, index=results.index)
     if log and (~ok).any():

@@ -14,6 +14,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import InputError
+from .io import read_parquet
 from .metrics import SEVEN
 
 METHODS = ("percentile", "minmax")
@@ -168,7 +169,7 @@ def run_fit_thresholds(metric_paths, hand, out_thresholds, out_correlation, *, p
 
     log = log or logging.getLogger(__name__)
     params = dict(params or {})
-    frames = [pd.read_parquet(p) for p in metric_paths]
+    frames = [read_parquet(p) for p in metric_paths]
     df = pd.concat(frames, ignore_index=True)
     thr = fit_thresholds(df, hand, columns=NORMALISED, **params)
     corr = spearman_matrix(df)
@@ -183,8 +184,8 @@ def run_normalise(metrics_path, thresholds_path, out_path, *, log=None):
     """Workflow entry: ``metrics_norm.parquet`` = the raw metrics plus ``*_norm`` columns."""
     from .io import write_parquet
 
-    df = pd.read_parquet(metrics_path)
-    thr = pd.read_parquet(thresholds_path)
+    df = read_parquet(metrics_path)
+    thr = read_parquet(thresholds_path)
     out = normalise(df, thr)
     if log:
         log.info("normalised %d grasps with %s", len(out), thresholds_path)

@@ -35,6 +35,7 @@ import pandas as pd
 
 from . import __version__
 from .errors import InputError
+from .io import read_parquet
 from .models import ExperimentResult, ExperimentSpec, InsufficientData, run_experiment
 
 log = logging.getLogger(__name__)
@@ -393,7 +394,7 @@ def run_select_models(dataset_path, specs, out_results, *, tracking_uri, experim
     from .io import write_parquet
 
     log = log or logging.getLogger(__name__)
-    dataset = pd.read_parquet(dataset_path)
+    dataset = read_parquet(dataset_path)
     specs = [ExperimentSpec.from_dict(s) for s in specs]
     context = RunContext(uri=tracking_uri, experiment=experiment, study=study, hands=list(hands),
                          objects=list(objects), config_digest=config_digest, test_size=test_size)

@@ -20,6 +20,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError
+from ..io import read_parquet
 from ..perturbations import NOISE_COLUMNS, Perturbations, plan_trials
 from .execute import Trial, execute
 from .protocol import Protocol
@@ -202,7 +203,7 @@ def gather(shard_files: Sequence[str | Path | pd.DataFrame], candidates: pd.Data
             if not m:
                 raise InputError(path, "shard file name must end in '{k}-of-{n}.parquet'")
             k, nn = int(m.group(1)), int(m.group(2))
-            df, name = pd.read_parquet(path), str(path)
+            df, name = read_parquet(path), str(path)
         if n is None:
             n = nn
         elif nn != n:
@@ -255,7 +256,7 @@ def run_simulate_shard(
     from ..io import write_parquet
     from ..objects import load_object
 
-    candidates = pd.read_parquet(candidates_path)
+    candidates = read_parquet(candidates_path)
     df = run_shard(candidates, load_object(object_dir), load_hand(sidecar), variants, int(shard), int(n_shards),
                    protocol, perturbations, int(seed), log)
     write_parquet(df, out)
@@ -272,7 +273,7 @@ def run_gather(
     from ..io import write_parquet
 
     log = log or LOG
-    candidates = pd.read_parquet(candidates_path, columns=["grasp_id", "candidate"]) if candidates_path else None
+    candidates = read_parquet(candidates_path, columns=["grasp_id", "candidate"]) if candidates_path else None
     df = gather(shard_files, candidates)
     write_parquet(df, out)
     counts = df.groupby(["outcome", "failure_mode"]).size().to_dict() if len(df) else {}
