@@ -32,7 +32,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial.transform import Rotation
 
 from .errors import InputError
-from .io import read_json, write_json, write_text
+from .io import REMAKE_HINT, read_json, write_json, write_text
 
 LOG = logging.getLogger("graspqm.objects")
 
@@ -941,12 +941,19 @@ def load_object(directory: str | os.PathLike) -> ObjectModel:
     props_path, mesh_path, convex_path = d / PROPERTIES_FILE, d / MESH_FILE, d / CONVEX_FILE
     try:
         props = ObjectProperties.from_dict(read_json(props_path))
-    except (TypeError, KeyError) as e:
-        raise InputError(props_path, f"not an object properties file ({e})") from None
+    except (TypeError, KeyError, AttributeError) as e:
+        raise InputError(props_path, f"not an object properties file ({e}); {REMAKE_HINT}") from None
     if not mesh_path.is_file():
         raise InputError(mesh_path, "mesh file not found")
     if not convex_path.is_file():
         raise InputError(convex_path, "convex parts file not found")
     # process=False keeps the vertex order the properties were computed on
-    mesh = trimesh.load_mesh(mesh_path, process=False)
+    try:
+        mesh = trimesh.load_mesh(mesh_path, process=False)
+    except Exception as e:  # trimesh raises many kinds for bad files
+        raise InputError(mesh_path, f"unreadable mesh ({type(e).__name__}: {e}); {REMAKE_HINT}") from None
+    if (len(mesh.vertices), len(mesh.faces)) != (props.n_vertices, props.n_faces):
+        raise InputError(mesh_path, f"mesh has {len(mesh.vertices)} vertices and {len(mesh.faces)} faces, "
+                         f"{props_path.name} says {props.n_vertices} and {props.n_faces}: truncated or from "
+                         f"another run; {REMAKE_HINT}")
     return ObjectModel(mesh=mesh, properties=props, convex_path=convex_path)
