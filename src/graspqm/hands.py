@@ -56,6 +56,7 @@ class Link:
     name: str
     mass: float
     collisions: tuple[Geometry, ...]
+    inertia: np.ndarray | None = None  # (3, 3) kg m^2 about the link's centre of mass, when the URDF gives it
 
 
 @dataclass(frozen=True)
@@ -110,6 +111,17 @@ def _origin(elem: ET.Element | None, path: Path, key: str) -> np.ndarray:
     return T
 
 
+def _inertia(elem: ET.Element | None, path: Path, key: str) -> np.ndarray | None:
+    """The (3, 3) tensor of an ``<inertia ixx=... />`` element (missing entries 0), or None without one."""
+    if elem is None:
+        return None
+    try:
+        v = {a: float(elem.get(a, 0.0)) for a in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+    except ValueError:
+        raise InputError(path, "inertia entries must be numbers", f"{key} inertia") from None
+    return np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]])
+
+
 def _resolve_mesh(filename: str, urdf_path: Path, key: str) -> Path:
     """Mesh file of a URDF: relative to the URDF's folder; ``package://`` and ``file://`` stripped."""
     base = urdf_path.parent
@@ -158,6 +170,7 @@ def parse_urdf(path: str | os.PathLike) -> Urdf:
         key = f"link {name}"
         mass_e = le.find("inertial/mass")
         mass = float(mass_e.get("value", 0.0)) if mass_e is not None else 0.0
+        inertia = _inertia(le.find("inertial/inertia"), path, key)
         geoms = []
         for k, ce in enumerate(le.findall("collision")):
             gkey = f"{key} collision {k}"
@@ -182,7 +195,7 @@ def parse_urdf(path: str | os.PathLike) -> Urdf:
                 raise InputError(path, f"unsupported collision geometry <{shape.tag}>", gkey)
         if name in links:
             raise InputError(path, "link defined twice", key)
-        links[name] = Link(name, mass, tuple(geoms))
+        links[name] = Link(name, mass, tuple(geoms), inertia)
     joints = []
     parent_of: dict[str, str] = {}
     for je in root.findall("joint"):
@@ -665,7 +678,8 @@ def check_hand(model: HandModel) -> None:
         of 0, a joint driven by two DOFs or by none, an unknown DOF role, an unknown
         closing strategy or a non-positive step, a sidecar link not in the URDF, a
         palm moved by a joint, a finger whose links are not a chain (or whose joints
-        are not on it, or whose DOFs are not close DOFs), a preshape outside its DOF's range.
+        are not on it, or whose DOFs are not close DOFs), a preshape outside its DOF's range, a
+        palm link that is not the URDF's root link.
     """
     sp, up, urdf = model.sidecar_path, model.urdf_path, model.urdf
     joints = {j.name: j for j in urdf.joints}
@@ -676,9 +690,11 @@ def check_hand(model: HandModel) -> None:
             raise InputError(up, f"lower limit {j.lower} is not below upper {j.upper}", f"joint {j.name} limit")
     if model.palm_link not in urdf.links:
         raise InputError(sp, f"link {model.palm_link!r} is not in {up.name}", "palm_link")
-    for j in _ancestors(urdf, model.palm_link):
-        if j.type in MOVABLE:
-            raise InputError(sp, f"the palm must not be moved by a joint; {j.name} moves it", "palm_link")
+    if model.palm_link != urdf.root:
+        # one rule for the check, the planner and the simulation, which holds the hand by its root link
+        raise InputError(sp, f"palm link {model.palm_link!r} must be the root link of {up.name} (its root is "
+                         f"{urdf.root!r}): put the palm frame in the root link, or make the palm link the root "
+                         "(docs/hands.md, Your own hand)", "palm_link")
     if model.closing.strategy not in STRATEGIES:
         raise InputError(sp, f"unknown closing strategy {model.closing.strategy!r}; expected one of {STRATEGIES}",
                          "closing.strategy")
@@ -748,6 +764,68 @@ def check_hand(model: HandModel) -> None:
         if grid.min() < lim[k, 0] - _TOL or grid.max() > lim[k, 1] + _TOL:
             raise InputError(sp, f"values outside the DOF's range {np.degrees(lim[k]).round(3).tolist()} deg/m",
                              f"preshapes.{dn}")
+
+
+#: A link whose largest principal inertia exceeds this many times that of a solid box of
+#: its mass and bounding box is reported (a tensor in g mm^2 or a typo gives 10^3-10^9).
+INERTIA_FACTOR = 10.0
+
+
+def _link_box(model: HandModel, link: Link) -> np.ndarray | None:
+    """Extents (3,) of the axis-aligned box around a link's collision geometry, link frame; None without any."""
+    corners = []
+    for g in link.collisions:
+        if g.kind == "box":
+            half = np.asarray(g.size, dtype=float) / 2
+        elif g.kind == "cylinder":
+            half = np.array([g.size[0], g.size[0], g.size[1] / 2])
+        elif g.kind == "sphere":
+            half = np.full(3, g.size[0])
+        else:
+            import trimesh
+
+            try:
+                m = trimesh.load_mesh(g.filename, process=False)
+            except Exception:  # pybullet's own load reports unreadable meshes
+                continue
+            lo, hi = m.bounds * np.asarray(g.scale)
+            box = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+            corners.append(box @ g.origin[:3, :3].T + g.origin[:3, 3])
+            continue
+        box = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * half
+        corners.append(box @ g.origin[:3, :3].T + g.origin[:3, 3])
+    if not corners:
+        return None
+    pts = np.concatenate(corners)
+    return pts.max(axis=0) - pts.min(axis=0)
+
+
+def inertia_warnings(model: HandModel, factor: float = INERTIA_FACTOR) -> list[str]:
+    """Links whose inertia is implausible for their mass and size: one message per link.
+
+    A link's largest principal moment is compared with the largest of a solid box of the
+    link's mass and of its collision geometry's bounding box, ``m (b^2 + c^2) / 12``; more
+    than ``factor`` times it (or a negative moment) is reported.
+    """
+    out = []
+    for link in model.urdf.links.values():
+        if link.inertia is None or link.mass <= 0:
+            continue
+        eig = np.linalg.eigvalsh(0.5 * (link.inertia + link.inertia.T))
+        if eig.min() < -1e-12 * max(abs(eig.max()), 1e-30):
+            out.append(f"link {link.name}: inertia tensor has a negative principal moment {eig.min():.3g} kg m^2")
+            continue
+        ext = _link_box(model, link)
+        if ext is None:
+            continue
+        a, b, c = ext
+        box_max = link.mass / 12.0 * max(b * b + c * c, a * a + c * c, a * a + b * b)
+        if box_max > 0 and eig.max() > factor * box_max:
+            out.append(f"link {link.name}: largest principal inertia {eig.max():.3g} kg m^2 is "
+                       f"{eig.max() / box_max:,.0f}x that of a solid box of its mass {link.mass:g} kg and its "
+                       f"collision box {np.round(ext * 1000, 1).tolist()} mm ({box_max:.3g} kg m^2): check "
+                       "<inertia> (kg m^2) in the URDF")
+    return out
 
 
 # --------------------------------------------------------------------------- summary
@@ -841,6 +919,9 @@ def run_check_hand(sidecar: str | os.PathLike, out_json: str | os.PathLike,
     if missing:
         raise InputError(model.urdf_path, f"pybullet does not see joints {missing}", "joint")
     summary["pybullet_joint_index"] = idx
+    summary["warnings"] = inertia_warnings(model)
+    for w in summary["warnings"]:
+        log.warning("%s: %s", model.urdf_path, w)
     log.info("hand %s: %d movable joints, %d DOFs (%s), %d links, %.3f kg, closing %s",
              model.name, model.n_q, model.n_a, ", ".join(f"{d.name}:{d.role}" for d in model.dofs),
              len(model.link_names), model.total_mass, model.closing.strategy)

@@ -129,7 +129,6 @@ def test_link_meshes_turn_primitives_into_cached_meshes(barrett):
 
 USER_URDF = """<?xml version="1.0"?>
 <robot name="user">
-  <link name="base"/>
   <link name="palm">
     <inertial><mass value="0.3"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" iyz="0" izz="1e-4"/></inertial>
     <collision><origin xyz="0 0 -0.01"/><geometry><box size="0.06 0.06 0.02"/></geometry></collision>
@@ -142,8 +141,6 @@ USER_URDF = """<?xml version="1.0"?>
   <link name="tip">
     <collision><geometry><sphere radius="0.005"/></geometry></collision>
   </link>
-  <joint name="mount" type="fixed"><parent link="base"/><child link="palm"/>
-    <origin xyz="0 0 0.1" rpy="0 0 0"/></joint>
   <joint name="flex" type="revolute"><parent link="palm"/><child link="finger"/>
     <origin xyz="0.02 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/>
     <limit lower="-0.5" upper="1.5" effort="1" velocity="1"/></joint>
@@ -166,12 +163,23 @@ USER_SIDECAR = {
 }
 
 
-def write_user_hand(root: Path, mesh_ref: str = "../meshes/finger.stl") -> Path:
-    """A URDF in root/urdf/ whose finger is an STL box 10 x 10 x 40 mm (in mm) in root/meshes/."""
+#: A root link ``base`` with the palm a fixed child 10 cm above it.
+MOUNT = """  <link name="base"/>
+  <joint name="mount" type="fixed"><parent link="base"/><child link="palm"/>
+    <origin xyz="0 0 0.1" rpy="0 0 0"/></joint>
+</robot>"""
+
+
+def write_user_hand(root: Path, mesh_ref: str = "../meshes/finger.stl", mounted: bool = False) -> Path:
+    """A URDF in root/urdf/ whose finger is an STL box 10 x 10 x 40 mm (in mm) in root/meshes/;
+    ``mounted``: the palm is a fixed child of a root link ``base``."""
     (root / "meshes").mkdir(parents=True)
     (root / "urdf").mkdir()
     trimesh.creation.box(extents=[10.0, 10.0, 40.0]).export(root / "meshes" / "finger.stl")
-    (root / "urdf" / "hand.urdf").write_text(USER_URDF.replace("{mesh}", mesh_ref))
+    text = USER_URDF.replace("{mesh}", mesh_ref)
+    if mounted:
+        text = text.replace("</robot>", MOUNT)
+    (root / "urdf" / "hand.urdf").write_text(text)
     side = root / "hand.yaml"
     side.write_text(yaml.safe_dump(USER_SIDECAR))
     return side
@@ -181,15 +189,22 @@ def write_user_hand(root: Path, mesh_ref: str = "../meshes/finger.stl") -> Path:
 def test_user_urdf_with_mesh_collision_loads_and_gives_fk(tmp_path, mesh_ref):
     side = write_user_hand(tmp_path / "myhand", mesh_ref)
     m = load_hand(side)
-    assert m.joint_names == ["flex"] and m.link_names == ["base", "palm", "finger", "tip"]
+    assert m.joint_names == ["flex"] and m.link_names == ["palm", "finger", "tip"]
     np.testing.assert_allclose(m.approach_axis, [0, 0, 1])
     mesh = m.link_meshes("finger")  # mm file scaled to metres, offset by its origin
     np.testing.assert_allclose(mesh.bounds, [[-0.005, -0.005, 0.0], [0.005, 0.005, 0.04]], atol=1e-9)
     T = fk(m, np.array([[0.0], [math.pi / 2]]))
-    np.testing.assert_allclose(T["palm"][0], np.eye(4), atol=1e-12)  # palm frame, not the URDF root
-    np.testing.assert_allclose(T["base"][0, :3, 3], [0, 0, -0.1], atol=1e-12)
+    np.testing.assert_allclose(T["palm"][0], np.eye(4), atol=1e-12)
     np.testing.assert_allclose(T["tip"][0, :3, 3], [0.02, 0, 0.04], atol=1e-12)
     np.testing.assert_allclose(T["tip"][1, :3, 3], [0.06, 0, 0.0], atol=1e-12)  # +y rotation swings z to x
+
+
+def test_a_palm_that_is_a_fixed_child_of_the_root_is_refused_at_the_check(tmp_path):
+    # the simulation holds the hand by its root link: one rule for the check, the planner and the simulation
+    side = write_user_hand(tmp_path / "myhand", mounted=True)
+    with pytest.raises(InputError, match=r"hand\.yaml \[palm_link\]: palm link 'palm' must be the root link "
+                                         r"of hand\.urdf \(its root is 'base'\)"):
+        load_hand(side)
 
 
 def test_user_mesh_file_missing_names_urdf_and_link(tmp_path):
