@@ -160,13 +160,16 @@ def _polygon_metrics(p: np.ndarray, rho: np.ndarray):
     collinear = s[:, 1] <= _GEOM_TOL * rho
     diff = p[:, :, None, :] - p[:, None, :, :]
     dist = np.where(np.eye(n, dtype=bool), np.inf, np.linalg.norm(diff, axis=-1))
-    coincident = dist.min(axis=(1, 2)) <= _GEOM_TOL * rho
+    close = dist <= _GEOM_TOL * rho[:, None, None]
+    coincident = close.any(axis=(1, 2))
+    # a contact within tolerance of an earlier one is a repeat: the hull is of the distinct points
+    repeat = np.triu(close, k=1).any(axis=1)  # (k, n): j repeats some i < j
     # 2-D coordinates in the best-fit plane, origin at the centroid (inside the hull).
     xy = np.einsum("knj,kaj->kna", q, vt[:, :2, :])
     order = np.argsort(np.arctan2(xy[..., 1], xy[..., 0]), axis=1, kind="stable")
     v = np.take_along_axis(xy, order[..., None], axis=1)  # counter-clockwise in (u1, u2)
 
-    area = _convex_area_star(v, rho)
+    area = _convex_area_star(v, rho, ~np.take_along_axis(repeat, order, axis=1))
     area_max = 0.5 * n * rho**2 * np.sin(2.0 * np.pi / n)
     q_b2 = np.clip(area / area_max, 0.0, 1.0)
 
@@ -188,8 +191,11 @@ def _cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
 
 
-def _convex_area_star(v: np.ndarray, rho: np.ndarray) -> np.ndarray:
+def _convex_area_star(v: np.ndarray, rho: np.ndarray, keep: np.ndarray | None = None) -> np.ndarray:
     """Area of the convex hull of points sorted by angle around an interior point.
+
+    ``keep`` (k, n) bool: the points to use (default all); a repeated point must be left
+    out, as a pair of equal points would both look straight and be dropped together.
 
     Vertices that are reflex (or straight) with respect to their active neighbours lie
     inside the triangle (centre, previous, next), so they are dropped all at once;
@@ -197,7 +203,8 @@ def _convex_area_star(v: np.ndarray, rho: np.ndarray) -> np.ndarray:
     Graham scan). ``v`` : (k, n, 2), counter-clockwise, relative to the interior point.
     """
     k, n = v.shape[:2]
-    active = np.ones((k, n), dtype=bool)
+    active = np.ones((k, n), dtype=bool) if keep is None else keep.copy()
+    active &= (active.sum(axis=1) >= 3)[:, None]
     idx = np.arange(n)
     back = (idx[:, None] - np.arange(1, n)[None, :]) % n  # (n, n-1): i-1, i-2, ...
     fwd = (idx[:, None] + np.arange(1, n)[None, :]) % n

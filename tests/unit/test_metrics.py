@@ -204,6 +204,19 @@ def test_coincident_contacts_zero_polygon_metrics_and_finite_rest():
     assert np.isfinite(m[["Q_A1", "Q_B1", "Q_C2", "epsilon"]].to_numpy(float)).all()
 
 
+def test_coincident_contacts_q_b2_is_the_area_of_the_distinct_points():
+    # four contacts, two of them at one point: the hull is the triangle of the three distinct ones
+    p, n = equator(3, 0.05)
+    p4 = np.concatenate([p, p[:, :1]], axis=1)
+    n4 = np.concatenate([n, n[:, :1]], axis=1)
+    m = compute_metrics(p4, n4, np.zeros(3), 0.05).iloc[0]
+    assert m["degenerate"] == "coincident"
+    triangle = 3 * np.sqrt(3) / 4 * 0.05**2  # equilateral, inscribed in radius 0.05
+    area_max = 0.5 * 4 * 0.05**2 * np.sin(2 * np.pi / 4)  # n = 4 contacts
+    assert m["Q_B2"] == pytest.approx(triangle / area_max, rel=1e-9)
+    assert m["Q_B3"] == 0.0
+
+
 def test_contacts_sharing_one_normal_give_flat_hull():
     # all normals equal: every wrench has n.f = 1, the hull lies in a hyperplane
     p = np.array([[[0.0, 0, 0.02], [0.01, 0, 0.02], [0, 0.01, 0.02]]])
