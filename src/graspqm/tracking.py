@@ -6,14 +6,19 @@ Layout
 - One MLflow experiment per study name; its artifacts under ``<results>/mlartifacts``.
   :func:`init_store` creates the database and the experiment, once, from one
   workflow rule: parallel first-time creation of a SQLite store races.
-- One parent run per (dataset, label scheme, feature set, classifier, split), named
-  by :attr:`graspqm.models.ExperimentSpec.name`, with params, metrics, tags,
-  artifacts (``cv_results.csv``, ``confusion_matrix.csv``/``.png``, and for
+- One live parent run per experiment key (dataset, label scheme, feature set,
+  classifier, split: :attr:`graspqm.models.ExperimentSpec.name`, tag ``graspqm.key``),
+  named :func:`run_name` (``classifier · labels · features · split · dataset``), with
+  params, metrics, tags, the training dataset (``mlflow.log_input``), artifacts
+  (``cv_results.csv``, ``confusion_matrix.csv``/``.png``, and for
   leave-one-object-out ``per_object.csv``) and the fitted model (a logged model,
-  MLflow 3 style, ``name="model"``; its URI is in the run's tag
-  ``graspqm.model_uri``).
+  MLflow 3 style, named :func:`model_name`; its URI is in the run's tag
+  ``graspqm.model_uri``). ``mlflow.source.git.commit`` records the code's commit.
 - One child run per grid point (tag ``mlflow.parentRunId``) with that point's
   params and its CV ``mean_test_score``/``std_test_score``/``rank_test_score``.
+- A rerun of an experiment supersedes the runs it replaces: their tag
+  ``graspqm.superseded`` turns from ``false`` to ``true`` (children included), so
+  ``tags.`graspqm.superseded` = 'false'`` shows the live runs only (:data:`LIVE_FILTER`).
 """
 
 from __future__ import annotations
@@ -41,8 +46,37 @@ from .models import ExperimentResult, ExperimentSpec, InsufficientData, run_expe
 log = logging.getLogger(__name__)
 
 ENV_URI = "MLFLOW_TRACKING_URI"
-MODEL_NAME = "model"
 MODEL_URI_TAG = "graspqm.model_uri"
+KEY_TAG = "graspqm.key"
+SUPERSEDED_TAG = "graspqm.superseded"
+#: MLflow search filter (UI search box, ``mlflow.search_runs``) keeping the live runs.
+LIVE_FILTER = f"tags.`{SUPERSEDED_TAG}` = 'false'"
+#: Short names of the classifiers and splits in run names.
+_SHORT = {"random_forest": "forest", "gradient_boosting": "boosting", "logistic": "logreg",
+          "robust_vs_fragile": "rob_vs_frag", "robust_vs_futile": "rob_vs_fut"}
+
+
+def run_name(spec: ExperimentSpec) -> str:
+    """``classifier · labels · features · split · dataset``: what tells runs apart first, as the UI cuts names."""
+    parts = (spec.classifier, spec.label_scheme, spec.feature_set, spec.split, spec.dataset)
+    return " · ".join(_SHORT.get(x, x) for x in parts)
+
+
+def model_name(spec: ExperimentSpec) -> str:
+    """The logged model's name: its experiment, ``dataset-labels-features-classifier-split``
+    (MLflow refuses ``/ : . % " '`` in it)."""
+    return "-".join((spec.dataset, spec.label_scheme, spec.feature_set, spec.classifier, spec.split))
+
+
+def git_commit() -> str | None:
+    """The commit of the git work tree this package sits in (None outside one)."""
+    here = Path(__file__).resolve().parent
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, timeout=5)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    sha = out.stdout.strip()
+    return sha if out.returncode == 0 and len(sha) == 40 else None
 
 
 def tracking_uri(results_dir: str | os.PathLike) -> str:
@@ -135,6 +169,8 @@ class RunContext:
         :func:`config_digest` of the workflow config.
     test_size : float
         Held-out fraction used.
+    dataset_source : str
+        The dataset file, recorded as the source of the logged training dataset.
     code_version : str, optional
         Defaults to :func:`code_version`.
     tags : dict
@@ -150,6 +186,7 @@ class RunContext:
     test_size: float = 0.2
     code_version: str | None = None
     tags: Mapping[str, str] = dataclasses.field(default_factory=dict)
+    dataset_source: str = ""
 
 
 def _pip_requirements() -> list[str]:
@@ -205,9 +242,38 @@ def run_tags(result: ExperimentResult, spec: ExperimentSpec, context: RunContext
         "table": spec.table, "split_kind": result.split_kind, "leaky": str(result.leaky).lower(),
         "dataset": spec.dataset, "study": context.study, "label_scheme": spec.label_scheme,
         "feature_set": spec.feature_set, "classifier": spec.classifier, "config_digest": context.config_digest,
+        KEY_TAG: spec.name, SUPERSEDED_TAG: "false",
     }
+    commit = git_commit()
+    if commit:
+        from mlflow.utils.mlflow_tags import MLFLOW_GIT_COMMIT
+
+        tags[MLFLOW_GIT_COMMIT] = commit
     tags.update({str(k): str(v) for k, v in context.tags.items()})
     return tags
+
+
+def training_dataset(dataset: pd.DataFrame, name: str, source: str = ""):
+    """The dataset as an ``mlflow.data`` PandasDataset (digest, schema, profile), for ``mlflow.log_input``."""
+    import mlflow.data
+
+    return mlflow.data.from_pandas(dataset, source=source or None, name=name,
+                                   targets="category" if "category" in dataset.columns else None)
+
+
+def supersede(client, exp_id: str, key: str, keep: str) -> int:
+    """Tag every live run of experiment key ``key`` but ``keep`` (and their grid-point children)
+    ``graspqm.superseded=true``; returns how many parent runs were superseded."""
+    old = client.search_runs([exp_id], filter_string=f"tags.`{KEY_TAG}` = '{key}' and {LIVE_FILTER}",
+                             max_results=10000)
+    parents = [r for r in old if r.info.run_id != keep and "mlflow.parentRunId" not in r.data.tags]
+    for r in parents:
+        client.set_tag(r.info.run_id, SUPERSEDED_TAG, "true")
+        children = client.search_runs([exp_id], filter_string=f"tags.`mlflow.parentRunId` = '{r.info.run_id}'",
+                                      max_results=10000)
+        for c in children:
+            client.set_tag(c.info.run_id, SUPERSEDED_TAG, "true")
+    return len(parents)
 
 
 def _confusion_png(result: ExperimentResult, path: Path) -> None:
@@ -257,8 +323,12 @@ def _log_grid_points(client, exp_id: str, parent_id: str, result: ExperimentResu
         client.set_terminated(run.info.run_id)
 
 
-def log_experiment(result: ExperimentResult, spec: ExperimentSpec | None, context: RunContext) -> str:
+def log_experiment(result: ExperimentResult, spec: ExperimentSpec | None, context: RunContext,
+                   dataset=None) -> str:
     """Log one experiment as an MLflow run (plus one child run per grid point); return the run id.
+
+    The experiment key's earlier live runs are superseded (:func:`supersede`) once this
+    one is complete.
 
     Parameters
     ----------
@@ -266,6 +336,8 @@ def log_experiment(result: ExperimentResult, spec: ExperimentSpec | None, contex
     spec : ExperimentSpec, optional
         Defaults to ``result.spec``.
     context : RunContext
+    dataset : mlflow.data.Dataset, optional
+        The training dataset to log (:func:`training_dataset`); none logged without it.
 
     Returns
     -------
@@ -282,8 +354,10 @@ def log_experiment(result: ExperimentResult, spec: ExperimentSpec | None, contex
     client = MlflowClient(tracking_uri=context.uri)
     exp_id = _experiment_id(client, context)
     tags = run_tags(result, spec, context)
-    with mlflow.start_run(experiment_id=exp_id, run_name=spec.name, tags=tags) as run:
+    with mlflow.start_run(experiment_id=exp_id, run_name=run_name(spec), tags=tags) as run:
         run_id = run.info.run_id
+        if dataset is not None:
+            mlflow.log_input(dataset, context="training")
         mlflow.log_params(run_params(result, spec, context))
         mlflow.log_metrics(result.metrics())
         with tempfile.TemporaryDirectory(prefix="graspqm-mlflow-") as tmp:
@@ -299,7 +373,7 @@ def log_experiment(result: ExperimentResult, spec: ExperimentSpec | None, contex
         example = result.input_example
         signature = infer_signature(example, model.predict(example))
         info = mlflow.sklearn.log_model(
-            model, name=MODEL_NAME, signature=signature, input_example=example,
+            model, name=model_name(spec), signature=signature, input_example=example,
             pip_requirements=_pip_requirements(), skops_trusted_types=_trusted_types(model),
             params={"dataset": spec.dataset, "label_scheme": spec.label_scheme, "classifier": spec.classifier},
             tags={"hands": ",".join(context.hands), "features": ",".join(spec.features)},
@@ -309,7 +383,9 @@ def log_experiment(result: ExperimentResult, spec: ExperimentSpec | None, contex
         )
         mlflow.set_tag(MODEL_URI_TAG, info.model_uri)
         _log_grid_points(client, exp_id, run_id, result, tags)
-    log.info("logged %s as run %s (model %s)", spec.name, run_id, info.model_uri)
+    n_old = supersede(client, exp_id, spec.name, keep=run_id)
+    log.info("logged %s as run %s (model %s)%s", spec.name, run_id, info.model_uri,
+             f"; {n_old} earlier run(s) superseded" if n_old else "")
     return run_id
 
 
@@ -330,7 +406,7 @@ def load_model(uri_or_path: str | os.PathLike, tracking_uri: str | None = None) 
     Parameters
     ----------
     uri_or_path : str or path
-        ``models:/<model id>``, ``runs:/<run id>/model``, a file URI, or a local
+        ``models:/<model id>``, ``runs:/<run id>/<model name>``, a file URI, or a local
         directory holding an ``MLmodel`` file.
     tracking_uri : str, optional
         Needed to resolve ``models:/`` and ``runs:/`` URIs unless
@@ -356,7 +432,7 @@ def load_model(uri_or_path: str | os.PathLike, tracking_uri: str | None = None) 
 
 
 def select_and_log(dataset: pd.DataFrame, specs: Sequence[ExperimentSpec], context: RunContext, *, seed: int,
-                   cv_folds: int = 5, test_size: float = 0.2, **kwargs) -> pd.DataFrame:
+                   cv_folds: int = 5, test_size: float = 0.2, mlflow_dataset=None, **kwargs) -> pd.DataFrame:
     """Run and log every spec of one workflow job; return its rows of the results frame.
 
     Parameters
@@ -366,6 +442,8 @@ def select_and_log(dataset: pd.DataFrame, specs: Sequence[ExperimentSpec], conte
     specs : sequence of ExperimentSpec
         Usually one job's: :func:`graspqm.models.group_specs`.
     context : RunContext
+    mlflow_dataset : mlflow.data.Dataset, optional
+        ``dataset`` as :func:`training_dataset` made it (made here when not given).
     seed, cv_folds, test_size, **kwargs
         Passed to :func:`graspqm.models.run_experiment`.
 
@@ -377,7 +455,9 @@ def select_and_log(dataset: pd.DataFrame, specs: Sequence[ExperimentSpec], conte
     rows = []
     for spec in specs:
         result = run_experiment(dataset, spec, seed=seed, cv_folds=cv_folds, test_size=test_size, **kwargs)
-        run_id = log_experiment(result, spec, context)
+        if mlflow_dataset is None:
+            mlflow_dataset = training_dataset(dataset, spec.dataset, context.dataset_source)
+        run_id = log_experiment(result, spec, context, dataset=mlflow_dataset)
         rows.append({**result.summary(), "run_id": run_id, "model_uri": _model_uri(context.uri, run_id),
                      # true labels as rows; kept in the results table for the report's figures
                      "confusion": result.confusion.to_json(orient="split")})
@@ -397,13 +477,16 @@ def run_select_models(dataset_path, specs, out_results, *, tracking_uri, experim
     dataset = read_parquet(dataset_path)
     specs = [ExperimentSpec.from_dict(s) for s in specs]
     context = RunContext(uri=tracking_uri, experiment=experiment, study=study, hands=list(hands),
-                         objects=list(objects), config_digest=config_digest, test_size=test_size)
+                         objects=list(objects), config_digest=config_digest, test_size=test_size,
+                         dataset_source=str(Path(dataset_path).resolve()))
     t0 = time.perf_counter()
     rows = []
     skipped = 0
+    logged_dataset = training_dataset(dataset, specs[0].dataset, context.dataset_source) if specs else None
     for k, spec in enumerate(specs, 1):
         try:
-            df = select_and_log(dataset, [spec], context, seed=seed, cv_folds=cv_folds, test_size=test_size)
+            df = select_and_log(dataset, [spec], context, seed=seed, cv_folds=cv_folds, test_size=test_size,
+                                mlflow_dataset=logged_dataset)
         except InsufficientData as e:
             skipped += 1
             log.warning("[%d/%d] skipped: %s", k, len(specs), e)

@@ -12,11 +12,15 @@ from mlflow.tracking import MlflowClient
 from graspqm.errors import InputError
 from graspqm.models import ExperimentSpec, run_experiment
 from graspqm.tracking import (
+    LIVE_FILTER,
     MODEL_URI_TAG,
     RunContext,
+    git_commit,
     init_store,
     load_model,
     log_experiment,
+    model_name,
+    run_name,
     run_params,
     select_and_log,
     tracking_uri,
@@ -83,7 +87,10 @@ def test_one_parent_run_per_experiment_with_every_param_metric_and_tag(store):
             assert row[f"metrics.{m}"] == pytest.approx(getattr(result, m)), m
         for t in TAGS:
             assert row[f"tags.{t}"], t
-        assert row["tags.mlflow.runName"] == spec.name
+        assert row["tags.mlflow.runName"] == run_name(spec)
+        assert row["tags.graspqm.key"] == spec.name and row["tags.graspqm.superseded"] == "false"
+        if git_commit():
+            assert row["tags.mlflow.source.git.commit"] == git_commit()
         assert json.loads(row["params.best_params"]) == result.best_params
         assert json.loads(row["params.hands"]) == ["barrett", "sdh"]
         assert row["params.config_digest"] == "0123abcd"
@@ -119,7 +126,7 @@ def test_logged_model_loads_and_predicts_like_the_fitted_one(store, synthetic_da
         uri = client.get_run(run_id).data.tags[MODEL_URI_TAG]
         model = load_model(uri, tracking_uri=store["uri"])
         assert (model.predict(X) == result.model.predict(X)).all()
-        by_run = load_model(f"runs:/{run_id}/model", tracking_uri=store["uri"])
+        by_run = load_model(f"runs:/{run_id}/{model_name(spec)}", tracking_uri=store["uri"])
         assert (by_run.predict(X) == result.model.predict(X)).all()
         pyfunc = mlflow.pyfunc.load_model(uri)
         assert pyfunc.metadata.signature is not None
@@ -157,3 +164,41 @@ def test_select_and_log_returns_results_rows_with_run_and_model(store):
     assert row["classifier"] == "tree" and row["label_scheme"] == "category3"
     assert row["model_uri"].startswith("models:/")
     assert row["test_accuracy"] == pytest.approx(store["logged"][1][1].test_accuracy)
+
+
+def test_run_names_are_short_distinct_and_lead_with_what_differs():
+    specs = [ExperimentSpec("table1", "barrett", "category3", f, c, {}, split=sp)
+             for f in ("Q_A1", "Q_B1") for c in ("knn", "tree") for sp in ("grouped", "random")]
+    names = [run_name(s) for s in specs]
+    assert len(set(names)) == len(names)
+    assert names[0] == "knn · category3 · Q_A1 · grouped · barrett"
+    assert all(len(n) <= 60 for n in names)
+    assert model_name(specs[0]) == "barrett-category3-Q_A1-knn-grouped"
+
+
+def test_the_training_dataset_is_logged_as_a_run_input(store):
+    client = MlflowClient(tracking_uri=store["uri"])
+    for _, _, run_id in store["logged"][1:]:  # logged by select_and_log
+        inputs = client.get_run(run_id).inputs.dataset_inputs
+        assert len(inputs) == 1
+        assert inputs[0].dataset.name == "combined"
+        assert {t.key: t.value for t in inputs[0].tags}.get("mlflow.data.context") == "training"
+
+
+def test_a_rerun_supersedes_the_runs_it_replaces(tmp_path, synthetic_dataset):
+    uri = f"sqlite:///{tmp_path}/mlflow.db"
+    exp_id = init_store(uri, "rerun", tmp_path / "mlartifacts")
+    ctx = RunContext(uri=uri, experiment="rerun", study="rerun", hands=["barrett", "sdh"], objects=["box"])
+    specs = [ExperimentSpec("table2", "combined", "binary", "seven", "tree", {"max_depth": [2, 3]}),
+             ExperimentSpec("table2", "combined", "binary", "seven", "knn", {"n_neighbors": [5]})]
+    first = select_and_log(synthetic_dataset, specs, ctx, seed=0, cv_folds=3)
+    second = select_and_log(synthetic_dataset, specs[:1], ctx, seed=0, cv_folds=3)  # the tree again
+    client = MlflowClient(tracking_uri=uri)
+    live = client.search_runs([exp_id], filter_string=LIVE_FILTER, max_results=100)
+    live_parents = {r.info.run_id for r in live if "mlflow.parentRunId" not in r.data.tags}
+    assert live_parents == {second["run_id"].iloc[0], first["run_id"].iloc[1]}  # new tree, untouched knn
+    old_tree = first["run_id"].iloc[0]
+    assert client.get_run(old_tree).data.tags["graspqm.superseded"] == "true"
+    children = client.search_runs([exp_id], filter_string=f"tags.`mlflow.parentRunId` = '{old_tree}'")
+    assert len(children) == 2 and all(c.data.tags["graspqm.superseded"] == "true" for c in children)
+    assert len(client.search_runs([exp_id], max_results=100)) == 3 + 3 + 2  # nothing deleted

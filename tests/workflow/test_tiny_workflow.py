@@ -98,6 +98,8 @@ def test_mlflow_runs_have_params_metrics_artifacts_and_a_loadable_model(tiny_run
     runs = every[parent.isna()] if parent is not None else every
     results = pd.read_parquet(workdir / "results/tables/model_results.parquet")
     assert len(runs) == int((results["status"] == "ok").sum()) > 0
+    assert runs["tags.mlflow.runName"].is_unique and (runs["tags.graspqm.superseded"] == "false").all()
+    assert runs["tags.graspqm.key"].is_unique
     for p in ("classifier", "grid", "best_params", "dataset", "hands", "objects", "label_scheme", "features",
               "seed", "config_digest", "code_version"):
         assert runs[f"params.{p}"].notna().all(), p
@@ -111,7 +113,7 @@ def test_mlflow_runs_have_params_metrics_artifacts_and_a_loadable_model(tiny_run
     assert len(children) >= 1  # grid points as child runs
     from graspqm.tracking import load_model
 
-    model = load_model(f"runs:/{run['run_id']}/model", tracking_uri=uri)
+    model = load_model(run["tags.graspqm.model_uri"], tracking_uri=uri)
     ds = pd.read_parquet(workdir / f"results/datasets/{run['params.dataset']}.parquet")
     X = ds[json.loads(run["params.features"])].astype(float).head(5)
     assert len(model.predict(X)) == 5
