@@ -22,9 +22,38 @@ from .io import read_parquet
 
 log = logging.getLogger(__name__)
 
+#: The tracking store :func:`resolve_tracking_uri` falls back to: the study's, relative to the working directory.
+DEFAULT_STORE = Path("results") / "mlflow.db"
+
 #: The class whose probability ranks the candidates, per label scheme.
 SUCCESS_CLASS = {"binary": "stable", "category3": "robust", "robust_vs_fragile": "robust",
                  "robust_vs_futile": "robust"}
+
+
+def resolve_tracking_uri(model_uri: str | os.PathLike, tracking_uri: str | None = None,
+                         store: str | os.PathLike = DEFAULT_STORE) -> str | None:
+    """The tracking URI to resolve ``model_uri`` with.
+
+    ``tracking_uri`` when given; else ``$MLFLOW_TRACKING_URI``; else the study's store
+    ``results/mlflow.db`` when it exists; None for a local model directory, which needs
+    none. Never MLflow's own default, which would create ``./mlflow.db``.
+
+    Raises
+    ------
+    InputError
+        A ``runs:/`` or ``models:/`` URI and no store to resolve it in.
+    """
+    if tracking_uri:
+        return tracking_uri
+    if os.environ.get("MLFLOW_TRACKING_URI"):
+        return os.environ["MLFLOW_TRACKING_URI"]
+    if Path(str(model_uri)).is_dir():
+        return None
+    if Path(store).is_file():
+        return f"sqlite:///{Path(store).resolve()}"
+    raise InputError(model_uri, f"no tracking store to look the model up in: {store} does not exist here; "
+                     "give --tracking-uri (e.g. sqlite:///<study>/results/mlflow.db) or set MLFLOW_TRACKING_URI, "
+                     "or run from the study's folder", key="tracking_uri")
 
 
 def model_metadata(model_uri: str | os.PathLike, tracking_uri: str | None = None) -> dict[str, Any]:
@@ -38,11 +67,17 @@ def model_metadata(model_uri: str | os.PathLike, tracking_uri: str | None = None
     try:
         meta = Model.load(text).metadata if Path(text).is_dir() else get_model_info(text).metadata
     except Exception as e:  # mlflow raises several types for a bad URI or path
-        raise InputError(text, f"cannot read the model: {e}", key="model") from None
+        where = f" in the tracking store {tracking_uri}" if tracking_uri else ""
+        raise InputError(text, f"cannot read the model{where}: {_short(e)}", key="model") from None
     meta = dict(meta or {})
     if "graspqm_hands" not in meta or "graspqm_features" not in meta:
         raise InputError(text, "not a graspqm model (no graspqm_hands/graspqm_features metadata)", key="model")
     return meta
+
+
+def _short(e: Exception, n: int = 300) -> str:
+    text = " ".join(str(e).split())
+    return text if len(text) <= n else text[: n - 3] + "..."
 
 
 def rank_grasps(
@@ -69,13 +104,15 @@ def rank_grasps(
     mesh_path : path
         OBJ/STL/PLY; ``scale`` turns its units into metres.
     model_uri : str or path
-        ``models:/...``, ``runs:/<id>/model`` or a local MLflow model directory.
+        ``models:/...``, ``runs:/<run id>/<model name>`` or a local MLflow model directory.
     thresholds_path : path
         ``results/{hand}/thresholds.parquet`` of the study the model came from.
     mass : float
         Object mass, kg (only for the object's properties; the metrics do not use it).
     n_candidates : int
         Accepted candidates to generate.
+    tracking_uri : str, optional
+        Where ``runs:/`` and ``models:/`` URIs are looked up (:func:`resolve_tracking_uri`).
 
     Returns
     -------
@@ -91,6 +128,7 @@ def rank_grasps(
     from .tracking import load_model
 
     hand = load_hand(sidecar)
+    tracking_uri = resolve_tracking_uri(model_uri, tracking_uri)
     meta = model_metadata(model_uri, tracking_uri)
     if hand.name not in meta["graspqm_hands"]:
         raise InputError(model_uri, f"the model was trained for hand(s) {meta['graspqm_hands']}, not {hand.name!r}",

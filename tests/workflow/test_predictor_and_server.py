@@ -28,7 +28,7 @@ def _best_binary_run(workdir: Path, dataset: str) -> pd.Series:
     return r.sort_values("cv_mean", ascending=False).iloc[0]
 
 
-def test_predictor_ranks_candidates_on_a_mesh_not_in_the_config(tiny_run, tmp_path):
+def test_predictor_ranks_candidates_on_a_mesh_not_in_the_config(tiny_run, tmp_path, monkeypatch, capsys):
     from graspqm.predict import rank_grasps
 
     workdir, _ = tiny_run
@@ -36,7 +36,7 @@ def test_predictor_ranks_candidates_on_a_mesh_not_in_the_config(tiny_run, tmp_pa
     mesh = tmp_path / "can_mm.stl"  # a can in millimetres: not one of the study's objects
     trimesh.creation.cylinder(radius=33.0, height=120.0, sections=48).export(mesh)
     uri = f"sqlite:///{workdir / 'results/mlflow.db'}"
-    ranked = rank_grasps(REPO / "config/hands/barrett/hand.yaml", mesh, f"runs:/{run['run_id']}/model",
+    ranked = rank_grasps(REPO / "config/hands/barrett/hand.yaml", mesh, run["model_uri"],
                          workdir / "results/barrett/thresholds.parquet", scale=0.001, n_candidates=6, seed=1,
                          tracking_uri=uri)
     assert len(ranked) == 6
@@ -47,10 +47,25 @@ def test_predictor_ranks_candidates_on_a_mesh_not_in_the_config(tiny_run, tmp_pa
     # the command line does the same and writes the file
     out = tmp_path / "ranked.csv"
     code = cli_main(["rank", "--hand", str(REPO / "config/hands/barrett/hand.yaml"), "--mesh", str(mesh),
-                     "--scale", "0.001", "--model", f"runs:/{run['run_id']}/model", "--tracking-uri", uri,
+                     "--scale", "0.001", "--model", run["model_uri"], "--tracking-uri", uri,
                      "--thresholds", str(workdir / "results/barrett/thresholds.parquet"), "--n", "4",
                      "--out", str(out)])
     assert code == 0 and len(pd.read_csv(out)) == 4
+
+    # from the study's folder without --tracking-uri, --out and --mass: each default is announced, the
+    # study's store is used, and the ranked table is the only file written
+    before = set(workdir.rglob("*"))
+    monkeypatch.chdir(workdir)
+    capsys.readouterr()
+    code = cli_main(["rank", "--hand", str(REPO / "config/hands/barrett/hand.yaml"), "--mesh", str(mesh),
+                     "--scale", "0.001", "--model", run["model_uri"], "--thresholds",
+                     "results/barrett/thresholds.parquet", "--n", "2"])
+    err = capsys.readouterr().err
+    assert code == 0, err
+    assert f"using sqlite:///{workdir / 'results/mlflow.db'}" in err
+    assert "--out not given" in err and "--mass not given: the object weighs 200 g" in err
+    assert set(workdir.rglob("*")) - before == {workdir / "ranked_grasps.csv"}
+    (workdir / "ranked_grasps.csv").unlink()
 
 
 def test_predictor_refuses_a_hand_the_model_was_not_trained_for(tiny_run, tmp_path):
@@ -60,7 +75,7 @@ def test_predictor_refuses_a_hand_the_model_was_not_trained_for(tiny_run, tmp_pa
     run = _best_binary_run(workdir, "barrett")
     with pytest.raises(InputError, match="trained for hand"):
         rank_grasps(REPO / "config/hands/sdh/hand.yaml", REPO / "resources/objects/jar_004.obj",
-                    f"runs:/{run['run_id']}/model", workdir / "results/barrett/thresholds.parquet",
+                    run["model_uri"], workdir / "results/barrett/thresholds.parquet",
                     tracking_uri=f"sqlite:///{workdir / 'results/mlflow.db'}")
 
 
@@ -98,11 +113,12 @@ def test_mlflow_server_serves_the_runs_and_a_model(tiny_run):
         runs = json.load(urllib.request.urlopen(req, timeout=10))["runs"]
         parents = [r for r in runs if not any(t["key"] == "mlflow.parentRunId" for t in r["data"].get("tags", []))]
         assert len(parents) >= 1
-        run_id = _best_binary_run(workdir, "barrett")["run_id"]
+        best = _best_binary_run(workdir, "barrett")
+        run_id = best["run_id"]
         assert run_id in {r["info"]["run_id"] for r in runs}
         # the model, through the server (the same source the MLflow UI shows)
         mlflow.set_tracking_uri(base)
-        model = mlflow.sklearn.load_model(f"runs:/{run_id}/model")
+        model = mlflow.sklearn.load_model(best["model_uri"])
         assert hasattr(model, "predict_proba")
     finally:
         mlflow.set_tracking_uri(None)
