@@ -45,7 +45,7 @@ def describe_schema_error(error) -> tuple[str, str]:
     if error.validator == "oneOf" and isinstance(error.schema.get("oneOf"), list):
         options = [" or ".join(o.get("required", [])) for o in error.schema["oneOf"] if o.get("required")]
         if options:
-            return key, f"give exactly one of {', '.join(options)}"
+            return key, f"give exactly one of {' or '.join(options)}"
     if error.validator == "propertyNames":
         return key, f"name {error.instance!r} is not allowed: {_short(error.message)}"
     return key, _short(error.message)
