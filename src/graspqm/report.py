@@ -67,6 +67,7 @@ FIGURES: dict[str, tuple[str, ...]] = {
     "success_rates": ("executions",),
     "run_summary_csv": ("candidates_summaries", "executions", "datasets"),
     "run_summary_md": ("candidates_summaries", "executions", "datasets"),
+    "run_summary_html": ("candidates_summaries", "executions", "datasets"),
 }
 
 
@@ -547,6 +548,13 @@ class RunSummary:
         hit = t[(t["section"] == section) & (t["scope"] == scope) & (t["item"] == item)]
         return int(hit["count"].sum())
 
+    def html(self) -> str:
+        """The sections as HTML tables in one page (the report shows it)."""
+        from .tables import to_html_page
+
+        return to_html_page([(title, self.section(sec).reset_index() if (self.table["section"] == sec).any()
+                              else pd.DataFrame()) for sec, title in _SECTION_TITLES.items()], "Run summary")
+
     def markdown(self) -> str:
         titles = {"candidates": "Candidates sampled and rejected by reason",
                   "executions": "Executions by outcome",
@@ -560,6 +568,12 @@ class RunSummary:
             else:
                 out += ["(none)", ""]
         return "\n".join(out)
+
+
+_SECTION_TITLES = {"candidates": "Candidates sampled and rejected by reason",
+                   "executions": "Executions by outcome",
+                   "failure_modes": "Executions by outcome and failure mode",
+                   "datasets": "Dataset sizes (rows = non-excluded executions)"}
 
 
 def markdown_table(df: pd.DataFrame) -> str:
@@ -656,13 +670,15 @@ def _mode_key(mode: str) -> tuple[int, str]:
 
 
 def write_run_summary(summary: RunSummary, csv: str | os.PathLike | None = None,
-                      md: str | os.PathLike | None = None) -> None:
-    """Write the long table as CSV and the sections as markdown, atomically."""
+                      md: str | os.PathLike | None = None, html: str | os.PathLike | None = None) -> None:
+    """Write the long table as CSV and the sections as markdown and as HTML, atomically."""
     if csv is not None:
         with atomic_path(csv) as tmp:
             summary.table.to_csv(tmp, index=False)
     if md is not None:
         write_text(summary.markdown() + "\n", md)
+    if html is not None:
+        write_text(summary.html(), html)
 
 
 # ----------------------------------------------------------------------------- inputs
@@ -802,7 +818,7 @@ def build_figures(inputs: Mapping[str, Sequence[str | os.PathLike]],
                                                source=", ".join(map(str, ins[name])))
         elif name == "success_rates":
             done[name] = plot_success_rates(executions(), out)
-        elif name in ("run_summary_csv", "run_summary_md"):
+        elif name in ("run_summary_csv", "run_summary_md", "run_summary_html"):
             if "summary" not in cache:
                 ds = {Path(p).stem: _read_parquet(p) for p in ins["datasets"]}
                 s = run_summary(read_candidate_summaries(ins["candidates_summaries"]), executions(), ds)
@@ -810,6 +826,7 @@ def build_figures(inputs: Mapping[str, Sequence[str | os.PathLike]],
                 log.info("run summary\n%s", s.markdown())
             s = cache["summary"]
             write_run_summary(s, csv=out if name == "run_summary_csv" else None,
-                              md=out if name == "run_summary_md" else None)
+                              md=out if name == "run_summary_md" else None,
+                              html=out if name == "run_summary_html" else None)
             done[name] = Path(out)
     return done

@@ -257,27 +257,49 @@ def to_latex(df: pd.DataFrame, caption: str = "", label: str = "") -> str:
     return "\n".join(lines) + "\n"
 
 
+#: Style of the HTML tables (the report shows them in its page).
+HTML_STYLE = ("<style>body{font-family:sans-serif;font-size:13px}table{border-collapse:collapse}"
+              "th,td{border:1px solid #ccc;padding:2px 6px;text-align:right}"
+              "th{background:#f0f0f0}td:first-child,th:first-child{text-align:left}</style>")
+
+
+def to_html_page(sections: Sequence[tuple[str, pd.DataFrame]], title: str = "") -> str:
+    """A small self-contained HTML page: an optional title, then each ``(heading, table)``."""
+    import html
+
+    parts = ["<!DOCTYPE html><html><head><meta charset=\"utf-8\">", HTML_STYLE, "</head><body>"]
+    if title:
+        parts.append(f"<h3>{html.escape(title)}</h3>")
+    for heading, df in sections:
+        if heading:
+            parts.append(f"<h4>{html.escape(heading)}</h4>")
+        parts.append(df.to_html(index=False, border=0, na_rep="", escape=True) if len(df) else "<p>(none)</p>")
+    parts.append("</body></html>")
+    return "\n".join(parts) + "\n"
+
+
 def write_table(numbers: pd.DataFrame, display: pd.DataFrame, stem: str | os.PathLike, caption: str = "",
                 label: str = "") -> list[Path]:
-    """Write ``<stem>.csv`` (numbers), ``<stem>.md`` and ``<stem>.tex`` (display), atomically.
+    """Write ``<stem>.csv`` (numbers), ``<stem>.md``, ``<stem>.tex`` and ``<stem>.html`` (display), atomically.
 
     Returns
     -------
     list of Path
-        The three files written.
+        The four files written.
     """
     stem = Path(stem)
-    paths = [stem.with_suffix(".csv"), stem.with_suffix(".md"), stem.with_suffix(".tex")]
+    paths = [stem.with_suffix(".csv"), stem.with_suffix(".md"), stem.with_suffix(".tex"), stem.with_suffix(".html")]
     write_text(numbers.to_csv(index=False), paths[0])
     md = (f"**{caption}**\n\n" if caption else "") + to_markdown(display)
     write_text(md, paths[1])
     write_text(to_latex(display, caption=caption, label=label), paths[2])
+    write_text(to_html_page([("", display)], caption), paths[3])
     return paths
 
 
 def write_all_tables(results: pd.DataFrame, out_dir: str | os.PathLike, table1_dataset: str | None = None,
                      table2_dataset: str | None = None) -> dict[str, list[Path]]:
-    """Tables I, II and the summary as CSV, Markdown and LaTeX under ``out_dir``.
+    """Tables I, II and the summary as CSV, Markdown, LaTeX and HTML under ``out_dir``.
 
     Files: ``table1.*``, ``table2.*``, ``summary.*``.
     """

@@ -135,6 +135,7 @@ def built(tables, tmp_path_factory):
     outputs = {k: res / "figures" / f"{k}.png" for k in rp.FIGURES if not k.startswith("run_summary")}
     outputs["run_summary_csv"] = res / "tables" / "run_summary.csv"
     outputs["run_summary_md"] = res / "tables" / "run_summary.md"
+    outputs["run_summary_html"] = res / "tables" / "run_summary.html"
     return inputs, outputs, rp.build_figures(inputs, outputs)
 
 
@@ -153,6 +154,8 @@ def test_build_figures_reads_hand_and_object_from_the_paths(built):
     assert hit["count"].tolist() == [12]
     assert rp._confusion_title(inputs["confusions"][0]) == "both/category3/seven/tree"
     assert outputs["run_summary_md"].read_text().startswith("# Run summary")
+    page = outputs["run_summary_html"].read_text()
+    assert page.count("<table") == 4 and "rejected: no_contact" in page
 
 
 def test_plot_figures_script_passes_named_inputs_and_outputs(built, tmp_path):

@@ -121,9 +121,11 @@ def test_write_all_tables_writes_csv_markdown_and_latex(results, tmp_path):
     written = write_all_tables(results, tmp_path, table1_dataset="barrett", table2_dataset="combined")
     assert set(written) == {"table1", "table2", "summary"}
     for paths in written.values():
-        assert sorted(p.suffix for p in paths) == [".csv", ".md", ".tex"]
+        assert sorted(p.suffix for p in paths) == [".csv", ".html", ".md", ".tex"]
         assert all(p.stat().st_size > 0 for p in paths)
     t1 = pd.read_csv(tmp_path / "table1.csv")
     assert {"paper_train_mean", "paper_train_std", "paper_test"} <= set(t1.columns)
     assert "0.67 ± 0.09" in (tmp_path / "table1.md").read_text()
     assert "0.74" in (tmp_path / "table2.tex").read_text()
+    page = (tmp_path / "table1.html").read_text()
+    assert page.count("<table") == 1 and "0.67 ± 0.09" in page and "Table I" in page

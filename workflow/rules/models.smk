@@ -46,6 +46,10 @@ rule make_tables:
         table1=multiext("results/tables/table1", ".csv", ".md", ".tex"),
         table2=multiext("results/tables/table2", ".csv", ".md", ".tex"),
         summary=multiext("results/tables/summary", ".csv", ".md", ".tex"),
+        # shown in the report's page as tables (the files above are its downloads)
+        table1_html=report("results/tables/table1.html", caption="../report/table1_table.rst", category="Tables"),
+        table2_html=report("results/tables/table2.html", caption="../report/table2_table.rst", category="Tables"),
+        summary_html=report("results/tables/summary.html", caption="../report/summary_table.rst", category="Tables"),
         confusions=expand("results/tables/confusion_{which}.csv", which=CONFUSIONS),
     params:
         table1_dataset=config["models"]["table1_dataset"] or TABLE1_DATASET,

@@ -20,7 +20,8 @@ rule plot_figures:
         table1=report(FIGURES["table1"], caption="../report/table1.rst", category="Models"),
         table2=report(FIGURES["table2"], caption="../report/table2.rst", category="Models"),
         run_summary_csv="results/tables/run_summary.csv",
-        run_summary_md=report("results/tables/run_summary.md", caption="../report/run_summary.rst", category="Run"),
+        run_summary_md="results/tables/run_summary.md",
+        run_summary_html=report("results/tables/run_summary.html", caption="../report/run_summary.rst", category="Tables"),
     log:
         "logs/plot_figures/plot_figures.log",
     script:
