@@ -126,6 +126,10 @@ def test_report_builds_with_every_figure(tiny_run):
     snakemake(workdir, "--report", "results/report.html")
     html = (workdir / "results/report.html").read_text(errors="ignore")
     assert len(html) > 50_000 and "metric_distributions" in html
+    for table in ("run_summary", "table1", "table2", "summary"):  # shown in the page, not only downloads
+        assert f"results/tables/{table}.html" in html, table
+        page = (workdir / f"results/tables/{table}.html").read_text()
+        assert "<table" in page and "</table>" in page
     for png in (workdir / "results/figures").glob("*.png"):
         a = np.asarray(Image.open(png).convert("L"), dtype=float)
         assert a.std() > 5, png  # not blank
@@ -152,3 +156,21 @@ def test_rerun_after_completion_has_nothing_to_do(tiny_run):
     workdir, _ = tiny_run
     proc = snakemake(workdir, "-n")
     assert "Nothing to be done" in proc.stdout + proc.stderr
+
+
+@pytest.mark.parametrize("edit, key, problem", [
+    (lambda c: c["hands"]["barrett"]["objects"].update(bottle_047=["light", "medium"]),
+     "hands.barrett.objects.bottle_047", "weight variant 'medium' is not defined"),
+    (lambda c: c.update(sed=c.pop("seed")), "sed", "did you mean 'seed'"),
+])
+def test_a_bad_config_stops_the_dry_run_with_one_short_message(tmp_path, edit, key, problem):
+    cfg = yaml.safe_load((REPO / "config/tiny.yaml").read_text())
+    edit(cfg)
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(cfg))
+    proc = snakemake(tmp_path, "-n", configfile=str(path), check=False)
+    out = proc.stdout + proc.stderr
+    assert proc.returncode != 0
+    assert f"{path} [{key}]:" in out and problem in out, out
+    assert len(out.splitlines()) <= 8, out  # not the schema: a few lines
+    assert not (tmp_path / "results").exists()
