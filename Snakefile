@@ -19,10 +19,13 @@ if not workflow.overwrite_configfiles:
 
 # Checked before any job: a schema error or a dangling reference (an object, a weight variant, a sidecar,
 # a hand that does not load) stops even `snakemake -n`, with one short message naming the file and key.
+# (Jobs re-read this file; the main process has checked the config by then.)
 CONFIG_FILE = ", ".join(map(str, workflow.overwrite_configfiles)) or os.path.join(workflow.basedir, "config/config.yaml")
-validate_config(config, os.path.join(workflow.basedir, "workflow/schemas/config.schema.yaml"), CONFIG_FILE)
+if workflow.is_main_process:
+    validate_config(config, os.path.join(workflow.basedir, "workflow/schemas/config.schema.yaml"), CONFIG_FILE)
 validate(config, "workflow/schemas/config.schema.yaml")
-check_config(config, CONFIG_FILE, resolve=lambda p: config_path(p, workflow.basedir))
+if workflow.is_main_process:
+    check_config(config, CONFIG_FILE, resolve=lambda p: config_path(p, workflow.basedir))
 
 
 report: "workflow/report/workflow.rst"
