@@ -255,10 +255,15 @@ def run_tags(result: ExperimentResult, spec: ExperimentSpec, context: RunContext
 
 def training_dataset(dataset: pd.DataFrame, name: str, source: str = ""):
     """The dataset as an ``mlflow.data`` PandasDataset (digest, schema, profile), for ``mlflow.log_input``."""
+    import warnings
+
     import mlflow.data
 
-    return mlflow.data.from_pandas(dataset, source=source or None, name=name,
-                                   targets="category" if "category" in dataset.columns else None)
+    with warnings.catch_warnings():
+        # a local path matches MLflow's local-artifact source twice (for "" and "file"); either is the file
+        warnings.filterwarnings("ignore", message="The specified dataset source can be interpreted in multiple ways")
+        return mlflow.data.from_pandas(dataset, source=source or None, name=name,
+                                       targets="category" if "category" in dataset.columns else None)
 
 
 def supersede(client, exp_id: str, key: str, keep: str) -> int:
