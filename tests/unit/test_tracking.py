@@ -185,20 +185,20 @@ def test_the_training_dataset_is_logged_as_a_run_input(store):
         assert {t.key: t.value for t in inputs[0].tags}.get("mlflow.data.context") == "training"
 
 
-def test_a_rerun_supersedes_the_runs_it_replaces(tmp_path, synthetic_dataset):
-    uri = f"sqlite:///{tmp_path}/mlflow.db"
+def test_a_rerun_supersedes_the_runs_it_replaces(store, tmp_path, synthetic_dataset):
+    uri = store["uri"]  # the module's store (a new one costs seconds of migrations), an experiment of its own
     exp_id = init_store(uri, "rerun", tmp_path / "mlartifacts")
     ctx = RunContext(uri=uri, experiment="rerun", study="rerun", hands=["barrett", "sdh"], objects=["box"])
-    specs = [ExperimentSpec("table2", "combined", "binary", "seven", "tree", {"max_depth": [2, 3]}),
-             ExperimentSpec("table2", "combined", "binary", "seven", "knn", {"n_neighbors": [5]})]
-    first = select_and_log(synthetic_dataset, specs, ctx, seed=0, cv_folds=3)
-    second = select_and_log(synthetic_dataset, specs[:1], ctx, seed=0, cv_folds=3)  # the tree again
+    specs = [ExperimentSpec("table2", "combined", "binary", "seven", "tree", {"max_depth": [2]}),
+             ExperimentSpec("table2", "combined", "binary", "seven", "logistic", {"C": [1.0]})]
+    first = select_and_log(synthetic_dataset, specs, ctx, seed=0, cv_folds=2)
+    second = select_and_log(synthetic_dataset, specs[:1], ctx, seed=0, cv_folds=2)  # the tree again
     client = MlflowClient(tracking_uri=uri)
     live = client.search_runs([exp_id], filter_string=LIVE_FILTER, max_results=100)
     live_parents = {r.info.run_id for r in live if "mlflow.parentRunId" not in r.data.tags}
-    assert live_parents == {second["run_id"].iloc[0], first["run_id"].iloc[1]}  # new tree, untouched knn
+    assert live_parents == {second["run_id"].iloc[0], first["run_id"].iloc[1]}  # new tree, untouched logistic
     old_tree = first["run_id"].iloc[0]
     assert client.get_run(old_tree).data.tags["graspqm.superseded"] == "true"
     children = client.search_runs([exp_id], filter_string=f"tags.`mlflow.parentRunId` = '{old_tree}'")
-    assert len(children) == 2 and all(c.data.tags["graspqm.superseded"] == "true" for c in children)
-    assert len(client.search_runs([exp_id], max_results=100)) == 3 + 3 + 2  # nothing deleted
+    assert len(children) == 1 and all(c.data.tags["graspqm.superseded"] == "true" for c in children)
+    assert len(client.search_runs([exp_id], max_results=100)) == 2 + 2 + 2  # nothing deleted
