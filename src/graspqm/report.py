@@ -30,7 +30,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import InputError
-from .io import atomic_path, write_text
+from .io import atomic_path, read_csv, read_parquet, write_text
 from .labels import BINARY, CATEGORIES, OUTCOMES, SEVEN, SEVEN_NORM  # noqa: F401 (SEVEN re-exported)
 
 log = logging.getLogger(__name__)
@@ -67,6 +67,7 @@ FIGURES: dict[str, tuple[str, ...]] = {
     "success_rates": ("executions",),
     "run_summary_csv": ("candidates_summaries", "executions", "datasets"),
     "run_summary_md": ("candidates_summaries", "executions", "datasets"),
+    "run_summary_html": ("candidates_summaries", "executions", "datasets"),
 }
 
 
@@ -346,7 +347,7 @@ def plot_failure_modes(executions: pd.DataFrame, path: str | os.PathLike, source
 def read_confusion(path: str | os.PathLike) -> pd.DataFrame:
     """A confusion matrix CSV (true labels as rows, predicted as columns, first column the index)."""
     try:
-        df = pd.read_csv(path, index_col=0)
+        df = read_csv(path, index_col=0)
     except FileNotFoundError:
         raise InputError(path, "file not found") from None
     if df.shape[0] != df.shape[1] or df.shape[0] == 0:
@@ -583,6 +584,13 @@ class RunSummary:
         hit = t[(t["section"] == section) & (t["scope"] == scope) & (t["item"] == item)]
         return int(hit["count"].sum())
 
+    def html(self) -> str:
+        """The sections as HTML tables in one page (the report shows it)."""
+        from .tables import to_html_page
+
+        return to_html_page([(title, self.section(sec).reset_index() if (self.table["section"] == sec).any()
+                              else pd.DataFrame()) for sec, title in _SECTION_TITLES.items()], "Run summary")
+
     def markdown(self) -> str:
         titles = {"candidates": "Candidates sampled and rejected by reason",
                   "executions": "Executions by outcome",
@@ -596,6 +604,12 @@ class RunSummary:
             else:
                 out += ["(none)", ""]
         return "\n".join(out)
+
+
+_SECTION_TITLES = {"candidates": "Candidates sampled and rejected by reason",
+                   "executions": "Executions by outcome",
+                   "failure_modes": "Executions by outcome and failure mode",
+                   "datasets": "Dataset sizes (rows = non-excluded executions)"}
 
 
 def markdown_table(df: pd.DataFrame) -> str:
@@ -692,28 +706,31 @@ def _mode_key(mode: str) -> tuple[int, str]:
 
 
 def write_run_summary(summary: RunSummary, csv: str | os.PathLike | None = None,
-                      md: str | os.PathLike | None = None) -> None:
-    """Write the long table as CSV and the sections as markdown, atomically."""
+                      md: str | os.PathLike | None = None, html: str | os.PathLike | None = None) -> None:
+    """Write the long table as CSV and the sections as markdown and as HTML, atomically."""
     if csv is not None:
         with atomic_path(csv) as tmp:
             summary.table.to_csv(tmp, index=False)
     if md is not None:
         write_text(summary.markdown() + "\n", md)
+    if html is not None:
+        write_text(summary.html(), html)
 
 
 # ----------------------------------------------------------------------------- inputs
 
 
 def _read_parquet(path, columns=None) -> pd.DataFrame:
-    try:
-        if columns is not None:
-            import pyarrow.parquet as pq
+    """The table, or those of ``columns`` it has; an unreadable file is an InputError naming it."""
+    if columns is not None:
+        import pyarrow.parquet as pq
 
+        try:
             have = set(pq.read_schema(path).names)
-            columns = [c for c in columns if c in have]
-        return pd.read_parquet(path, columns=columns)
-    except FileNotFoundError:
-        raise InputError(path, "file not found") from None
+        except Exception:  # missing or corrupt: read_parquet says which, naming the file
+            return read_parquet(path)
+        columns = [c for c in columns if c in have]
+    return read_parquet(path, columns)
 
 
 def concat_tables(paths: Sequence[str | os.PathLike], columns: Sequence[str] | None = None,
@@ -754,7 +771,7 @@ def _correlation_of(path) -> tuple[str, pd.DataFrame]:
     """(hand, matrix) from ``results/{hand}/metric_correlation.parquet`` (or a CSV with the index first)."""
     p = Path(path)
     if p.suffix == ".csv":
-        df = pd.read_csv(p, index_col=0)
+        df = read_csv(p, index_col=0)
     else:
         df = _read_parquet(p)
         # Parquet may keep the index as a column: put the metric names back as the index
@@ -830,14 +847,14 @@ def build_figures(inputs: Mapping[str, Sequence[str | os.PathLike]],
             done[name] = plot_confusion_matrices({_confusion_title(p): read_confusion(p) for p in ins["confusions"]
                                                   if Path(p).stat().st_size > 0}, out)
         elif name in ("table1", "table2"):
-            tables = [pd.read_csv(p) for p in ins[name]]
+            tables = [read_csv(p) for p in ins[name]]
             title = {"table1": "Table I: one metric as the feature (Barrett)",
                      "table2": "Table II: all seven metrics, both hands"}[name]
             done[name] = plot_paper_comparison(pd.concat(tables, ignore_index=True), out, title=title,
                                                source=", ".join(map(str, ins[name])))
         elif name == "success_rates":
             done[name] = plot_success_rates(executions(), out)
-        elif name in ("run_summary_csv", "run_summary_md"):
+        elif name in ("run_summary_csv", "run_summary_md", "run_summary_html"):
             if "summary" not in cache:
                 ds = {Path(p).stem: _read_parquet(p) for p in ins["datasets"]}
                 s = run_summary(read_candidate_summaries(ins["candidates_summaries"]), executions(), ds)
@@ -845,6 +862,7 @@ def build_figures(inputs: Mapping[str, Sequence[str | os.PathLike]],
                 log.info("run summary\n%s", s.markdown())
             s = cache["summary"]
             write_run_summary(s, csv=out if name == "run_summary_csv" else None,
-                              md=out if name == "run_summary_md" else None)
+                              md=out if name == "run_summary_md" else None,
+                              html=out if name == "run_summary_html" else None)
             done[name] = Path(out)
     return done
