@@ -24,7 +24,7 @@ from sklearn.metrics import roc_auc_score
 
 from .errors import InputError
 from .hands import load_hand
-from .io import write_parquet, write_text
+from .io import read_parquet, write_parquet, write_text
 from .metrics import SEVEN, candidate_metrics
 from .objects import load_object
 from .report import markdown_table, plot_metric_auc
@@ -153,8 +153,8 @@ def run_compute_realised_metrics(executions_path, candidates_path, object_dir, s
     """Workflow entry: ``results/{hand}/{object}/metrics_realised.parquet``."""
     log = log or logging.getLogger(__name__)
     t0 = time.perf_counter()
-    executions = pd.read_parquet(executions_path)
-    candidates = pd.read_parquet(candidates_path)
+    executions = read_parquet(executions_path)
+    candidates = read_parquet(candidates_path)
     df = realised_metrics(executions, candidates, load_object(object_dir).properties, load_hand(sidecar),
                           **dict(params or {}))
     n_nominal = int((executions["nominal"] & (executions["outcome"] != "excluded")).sum())
@@ -271,8 +271,8 @@ def run_compare_plan_and_execution(realised_paths, metrics_paths, tables: dict, 
     with ``datasets_paths`` and ``candidates_paths``) -> paths; ``figure``: the AUC figure.
     """
     log = log or logging.getLogger(__name__)
-    realised = pd.concat([_with_hand(pd.read_parquet(p), p) for p in realised_paths], ignore_index=True)
-    planned = pd.concat([pd.read_parquet(p, columns=["grasp_id", *SEVEN, "force_closure"]) for p in metrics_paths],
+    realised = pd.concat([_with_hand(read_parquet(p), p) for p in realised_paths], ignore_index=True)
+    planned = pd.concat([read_parquet(p, columns=["grasp_id", *SEVEN, "force_closure"]) for p in metrics_paths],
                         ignore_index=True)
     plan = plan_vs_execution(realised, planned)
     auc = metric_success_auc(realised, planned)
@@ -286,9 +286,9 @@ def run_compare_plan_and_execution(realised_paths, metrics_paths, tables: dict, 
     log.info("plan vs execution\n%s", plan.to_string())
     out = {"plan": plan, "auc": auc}
     if "preshape_md" in tables:
-        ds = pd.concat([pd.read_parquet(p, columns=["grasp_id", "hand", "category"]) for p in datasets_paths],
+        ds = pd.concat([read_parquet(p, columns=["grasp_id", "hand", "category"]) for p in datasets_paths],
                        ignore_index=True)
-        cands = pd.concat([pd.read_parquet(p) for p in candidates_paths], ignore_index=True)
+        cands = pd.concat([read_parquet(p) for p in candidates_paths], ignore_index=True)
         out["preshape"] = pre = preshape_labels(ds, cands)
         write_text("Label shares of the clusters per preshape value (angles in degrees)\n\n"
                    + markdown_table(pre.round(3)) + "\n", tables["preshape_md"])
