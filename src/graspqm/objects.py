@@ -41,13 +41,21 @@ CONVEX_FILE = "convex_parts.obj"
 PROPERTIES_FILE = "properties.json"
 
 #: Bumped when the cached decomposition format or the way parts are made changes.
-CONVEX_CACHE_VERSION = 1
+CONVEX_CACHE_VERSION = 2
 
-#: Decomposition defaults: fast settings (a few seconds per object on 2 cores) that
-#: still follow a bowl's wall. ``hull_ratio``: an object whose volume is at least this
-#: fraction of its convex hull's is treated as convex and not decomposed.
+#: Decomposition defaults. ``hull_ratio``: an object whose volume is at least this
+#: fraction of its convex hull's, and whose hull is within ``max_hausdorff_mm`` of it,
+#: is treated as convex and not decomposed. ``max_hausdorff_mm``: the bound on the
+#: Hausdorff distance between the mesh and its parts (:func:`convex_hausdorff`); while
+#: a decomposition is above it, coacd runs again with ``threshold`` times
+#: ``refine_factor``, at most ``max_tries`` runs in all, and the closest is kept. The
+#: other keys are coacd's (``decimate`` + ``max_ch_vertex``: at most that many vertices
+#: per part; ``max_convex_hull``: at most that many parts, -1 = no bound).
 DEFAULT_CONVEX: dict[str, Any] = {
     "hull_ratio": 0.99,
+    "max_hausdorff_mm": 2.0,
+    "max_tries": 3,
+    "refine_factor": 0.5,
     "threshold": 0.08,
     "max_convex_hull": 24,
     "preprocess_mode": "auto",
@@ -57,9 +65,13 @@ DEFAULT_CONVEX: dict[str, Any] = {
     "mcts_iterations": 40,
     "mcts_max_depth": 2,
     "merge": True,
+    "decimate": False,
     "max_ch_vertex": 128,
     "seed": 0,
 }
+
+#: Keys of :data:`DEFAULT_CONVEX` that are graspqm's, not coacd's.
+_OWN_CONVEX_KEYS = ("hull_ratio", "max_hausdorff_mm", "max_tries", "refine_factor")
 
 # Relative size below which a mesh counts as flat (no thickness in some direction).
 _FLAT_RTOL = 1e-6
@@ -266,8 +278,11 @@ class ObjectProperties:
     stable_pose_coverage : float
         Sum of the raw probabilities of the kept poses.
     convex : dict
-        ``method`` ("hull" or "coacd"), ``n_parts``, ``volume`` (sum over parts),
-        ``params``, ``cache_key``.
+        ``method`` ("hull" or "coacd"), ``n_parts``, ``n_vertices`` (over all parts),
+        ``max_vertices_per_part``, ``hausdorff_mm`` (:func:`convex_hausdorff`, with its
+        two directions ``mesh_to_parts_mm`` and ``parts_to_mesh_mm``), ``volume`` (sum
+        over parts), ``threshold`` (coacd's, of the parts kept), ``tries`` (one record
+        per coacd run), ``params``, ``cache_key``.
     """
 
     name: str
@@ -456,7 +471,13 @@ def stable_poses(
 
 @dataclass
 class ConvexResult:
-    """A convex decomposition: parts in the object frame and how it was obtained."""
+    """A convex decomposition: parts in the object frame and how it was obtained.
+
+    ``hausdorff``: :func:`convex_hausdorff` of the parts against the mesh (m);
+    ``tries``: one record per coacd run (``threshold``, ``n_parts``, ``hausdorff_mm``,
+    ``seconds``), empty for the hull; ``threshold``: the coacd threshold of the parts
+    kept (None for the hull).
+    """
 
     parts: list[trimesh.Trimesh]
     method: str
@@ -464,10 +485,22 @@ class ConvexResult:
     cache_key: str | None
     from_cache: bool
     seconds: float
+    hausdorff: dict[str, float] = field(default_factory=dict)
+    tries: list[dict[str, Any]] = field(default_factory=list)
+    threshold: float | None = None
 
     @property
     def volume(self) -> float:
         return float(sum(p.volume for p in self.parts))
+
+    @property
+    def n_vertices(self) -> int:
+        """Vertices over all parts."""
+        return int(sum(len(p.vertices) for p in self.parts))
+
+    @property
+    def max_vertices_per_part(self) -> int:
+        return int(max(len(p.vertices) for p in self.parts))
 
 
 def convex_params(overrides: Mapping[str, Any] | None = None) -> dict[str, Any]:
@@ -502,13 +535,21 @@ def _coacd_version(coacd) -> str:
 
 
 def _run_coacd(mesh: trimesh.Trimesh, params: Mapping[str, Any]) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Call coacd; returns its parts as (vertices, faces) pairs."""
+    """Call coacd, on one OpenMP thread (reproducible); its parts as (vertices, faces)."""
     import coacd
+    from threadpoolctl import threadpool_limits
 
     coacd.set_log_level("error")
-    args = {k: v for k, v in params.items() if k != "hull_ratio"}
-    parts = coacd.run_coacd(coacd.Mesh(np.asarray(mesh.vertices), np.asarray(mesh.faces)), **args)
+    args = {k: v for k, v in params.items() if k not in _OWN_CONVEX_KEYS}
+    with threadpool_limits(limits=1, user_api="openmp"):
+        parts = coacd.run_coacd(coacd.Mesh(np.asarray(mesh.vertices), np.asarray(mesh.faces)), **args)
     return [(np.asarray(v, dtype=float), np.asarray(f, dtype=np.int64)) for v, f in parts]
+
+
+def _coacd_parts(mesh: trimesh.Trimesh, params: Mapping[str, Any]) -> list[trimesh.Trimesh]:
+    """coacd's parts, each re-hulled: every part pybullet gets is exactly convex and wound outward."""
+    parts = [trimesh.convex.convex_hull(v) for v, _ in _run_coacd(mesh, params) if len(v) >= 4]
+    return [p for p in parts if p.volume > 0]
 
 
 def convex_decomposition(
@@ -516,7 +557,13 @@ def convex_decomposition(
     params: Mapping[str, Any] | None = None,
     cache_dir: str | os.PathLike | None = None,
 ) -> ConvexResult:
-    """Convex parts of a mesh for pybullet: its hull when nearly convex, else coacd.
+    """Convex parts of a mesh for pybullet, within a Hausdorff bound of it where coacd can.
+
+    The mesh's hull when the mesh is nearly convex (``hull_ratio``) and the hull is
+    within ``max_hausdorff_mm``; else coacd, run again with a finer ``threshold``
+    (times ``refine_factor``) while its parts are farther than ``max_hausdorff_mm``
+    from the mesh, at most ``max_tries`` runs; the closest parts are kept (the caller
+    warns when they are still above the bound).
 
     Parameters
     ----------
@@ -525,32 +572,178 @@ def convex_decomposition(
     params : dict, optional
         Overrides of :data:`DEFAULT_CONVEX`.
     cache_dir : path-like, optional
-        Folder of cached decompositions (``<key>.obj``), keyed by
-        :func:`convex_cache_key`; a hit skips coacd.
+        Folder of cached decompositions (``<key>.obj`` and ``<key>.json``, the record
+        of the runs), keyed by :func:`convex_cache_key`; a hit skips coacd.
     """
     params = convex_params(params)
+    bound = float(params["max_hausdorff_mm"]) / 1000.0
     t0 = time.perf_counter()
     hull = mesh.convex_hull
     if mesh.is_watertight and mesh.volume >= params["hull_ratio"] * hull.volume:
-        return ConvexResult([hull], "hull", params, None, False, time.perf_counter() - t0)
+        h = convex_hausdorff(mesh, [hull])
+        if h["hausdorff"] <= bound:
+            return ConvexResult([hull], "hull", params, None, False, time.perf_counter() - t0, h)
     key = convex_cache_key(mesh, params)
     cached = Path(cache_dir) / f"{key}.obj" if cache_dir is not None else None
-    if cached is not None and cached.is_file():
+    if cached is not None and cached.is_file() and cached.with_suffix(".json").is_file():
         try:
             parts = read_convex_parts(cached)
-            return ConvexResult(parts, "coacd", params, key, True, time.perf_counter() - t0)
-        except InputError:
+            record = read_json(cached.with_suffix(".json"))
+            return ConvexResult(
+                parts, "coacd", params, key, True, time.perf_counter() - t0,
+                record["hausdorff"], record["tries"], record["threshold"],
+            )
+        except (InputError, KeyError, TypeError, ValueError):
             LOG.warning("%s: unreadable cached decomposition; recomputing", cached)
-    raw = _run_coacd(mesh, params)
-    # re-hull each part: every part pybullet gets is exactly convex and consistently wound
-    parts = [trimesh.convex.convex_hull(v) for v, _ in raw if len(v) >= 4]
-    parts = [p for p in parts if p.volume > 0]
-    if not parts:
+    tries: list[dict[str, Any]] = []
+    best: tuple[list[trimesh.Trimesh], dict[str, float], float] | None = None
+    threshold = float(params["threshold"])
+    for _ in range(max(1, int(params["max_tries"]))):
+        t1 = time.perf_counter()
+        parts = _coacd_parts(mesh, {**params, "threshold": threshold})
+        if not parts:
+            LOG.warning("coacd returned no usable parts at threshold %.4g", threshold)
+            threshold *= float(params["refine_factor"])
+            continue
+        h = convex_hausdorff(mesh, parts)
+        tries.append({
+            "threshold": threshold, "n_parts": len(parts), "n_vertices": int(sum(len(p.vertices) for p in parts)),
+            "hausdorff_mm": h["hausdorff"] * 1000.0, "seconds": time.perf_counter() - t1,
+        })
+        if best is None or h["hausdorff"] < best[1]["hausdorff"]:
+            best = (parts, h, threshold)
+        if h["hausdorff"] <= bound:
+            break
+        threshold *= float(params["refine_factor"])
+    if best is None:
         LOG.warning("coacd returned no usable parts; using the convex hull")
-        parts = [hull]
+        best = ([hull], convex_hausdorff(mesh, [hull]), None)
+    parts, h, threshold = best
     if cached is not None:
         write_text(convex_parts_text(parts), cached)
-    return ConvexResult(parts, "coacd", params, key, False, time.perf_counter() - t0)
+        write_json({"hausdorff": h, "tries": tries, "threshold": threshold}, cached.with_suffix(".json"))
+    return ConvexResult(parts, "coacd", params, key, False, time.perf_counter() - t0, h, tries, threshold)
+
+
+#: Each part is grown by this much (Minkowski sum with an octahedron) before the union:
+#: coacd's parts only touch along its cut planes, and a boolean keeps two touching faces
+#: as an inner wall; grown, they overlap and merge. The union's surface moves by at most
+#: this, m.
+UNION_GROWTH = 2e-5
+
+_OCTAHEDRON = np.vstack([np.eye(3), -np.eye(3)])
+
+
+def parts_union(parts: list[trimesh.Trimesh], growth: float = UNION_GROWTH) -> trimesh.Trimesh:
+    """The union of convex parts as one closed mesh (manifold boolean), its surface
+    what the physics collides with.
+
+    Parts are grown by ``growth`` first (each the hull of its vertices offset along
+    +-x, +-y, +-z, so no point moves more than ``growth``), so that parts touching along a
+    cut plane merge instead of leaving an inner wall. Falls back to the parts
+    concatenated (inner walls kept) when the boolean fails, with a warning.
+    """
+    if len(parts) == 1:
+        return parts[0]
+    grown = [
+        trimesh.convex.convex_hull((np.asarray(p.vertices)[:, None, :] + growth * _OCTAHEDRON).reshape(-1, 3))
+        for p in parts
+    ]
+    try:
+        union = trimesh.boolean.union(grown, engine="manifold")
+        if len(union.faces):
+            return union
+    except Exception as e:  # manifold raises on degenerate input
+        LOG.warning("union of %d convex parts failed (%s); measuring against the parts' surfaces", len(parts), e)
+    return trimesh.util.concatenate(list(parts))
+
+
+def _surface_points(mesh: trimesh.Trimesh, spacing: float, seed: int, max_points: int) -> np.ndarray:
+    """Vertices plus area-uniform samples, about one per ``spacing**2`` of surface."""
+    n = int(np.clip(mesh.area / spacing**2, 1000, max_points))
+    samples, _ = trimesh.sample.sample_surface(mesh, n, seed=seed)
+    return np.vstack([np.asarray(mesh.vertices, dtype=float), samples])
+
+
+def _max_distance(points: np.ndarray, surface: trimesh.Trimesh, k: int = 8) -> float:
+    """Largest distance from ``points`` to ``surface``, exact (up to float rounding).
+
+    The surface is split into triangles of edges at most 3 mm (the same surface);
+    each point's distance to its ``k`` triangles of nearest centroid is an upper bound
+    ``u``, and every other triangle is at least ``d_k - r`` away (``d_k`` the k-th
+    centroid distance, ``r`` the largest centroid-to-vertex distance), a lower bound.
+    Only points whose bounds leave them a chance of being the largest get an exact
+    query (trimesh.proximity.closest_point on the original surface), so the result is the exact maximum at a
+    fraction of the cost of querying every point.
+    """
+    from scipy.spatial import cKDTree
+
+    v, f = trimesh.remesh.subdivide_to_size(surface.vertices, surface.faces, 0.003)
+    fine = trimesh.Trimesh(v, f, process=False)
+    tri = fine.triangles
+    centres = tri.mean(axis=1)
+    r = float(np.linalg.norm(tri - centres[:, None, :], axis=2).max())
+    k = min(k, len(tri))
+    dc, idx = cKDTree(centres).query(points, k)
+    dc, idx = dc.reshape(len(points), k), idx.reshape(len(points), k)
+    rep = np.repeat(points, k, axis=0)
+    near = trimesh.triangles.closest_point(tri[idx.ravel()], rep)
+    upper = np.linalg.norm(near - rep, axis=1).reshape(len(points), k).min(axis=1)
+    lower = np.minimum(upper, np.maximum(dc[:, -1] - r, 0.0))
+    best = float(lower.max())
+    open_ = np.flatnonzero(upper > best)
+    if len(open_):
+        exact = trimesh.proximity.closest_point(surface, points[open_])[1]
+        best = max(best, float(exact.max()))
+    return best
+
+
+def convex_hausdorff(
+    mesh: trimesh.Trimesh,
+    parts: list[trimesh.Trimesh],
+    spacing: float = 0.002,
+    seed: int = 0,
+    max_points: int = 20000,
+) -> dict[str, float]:
+    """Two-sided Hausdorff distance between a mesh's surface and its convex parts' union.
+
+    The distance that matters for grasping is how far the surface the physics collides
+    with (the boundary of the union of the parts) lies from the surface the grasp was
+    planned on (the mesh), in either direction: a part bulging out of the mesh touches
+    a finger early; a stretch of mesh surface buried inside a part (a bowl's cavity
+    filled in) lets a planned contact sink into the physics shape. Each surface is
+    sampled (its vertices plus area-uniform points, about one per ``spacing**2``,
+    seeded, at most ``max_points``) and every sample's distance is taken to the
+    *other surface*: a mesh point inside a part is measured to the union's surface,
+    not 0. The distances from the samples are exact; sampling can only miss a larger
+    distance between samples (by less than the distance between neighbouring samples).
+
+    Parameters
+    ----------
+    mesh : trimesh.Trimesh
+        The planned surface, metres.
+    parts : list of trimesh.Trimesh
+        Convex parts, metres, same frame.
+    spacing : float
+        Sample spacing on each surface, m.
+    seed : int
+        Seed of the surface samples.
+    max_points : int
+        Cap on samples per surface (plus its vertices).
+
+    Returns
+    -------
+    distances : dict of str to float
+        ``hausdorff`` (the larger of the two directions), ``mesh_to_parts`` (largest
+        distance from the mesh surface to the union's surface) and ``parts_to_mesh``
+        (from the union's surface to the mesh), m.
+    """
+    union = parts_union(parts)
+    a = _surface_points(mesh, spacing, seed, max_points)
+    b = _surface_points(union, spacing, seed + 1, max_points)
+    m2p = _max_distance(a, union)
+    p2m = _max_distance(b, mesh)
+    return {"hausdorff": max(m2p, p2m), "mesh_to_parts": m2p, "parts_to_mesh": p2m}
 
 
 def convex_parts_text(parts: list[trimesh.Trimesh]) -> str:
@@ -760,15 +953,30 @@ def run_prepare_object(
     props.convex = {
         "method": dec.method,
         "n_parts": len(dec.parts),
+        "n_vertices": dec.n_vertices,
+        "max_vertices_per_part": dec.max_vertices_per_part,
+        "hausdorff_mm": dec.hausdorff["hausdorff"] * 1000.0,
+        "mesh_to_parts_mm": dec.hausdorff["mesh_to_parts"] * 1000.0,
+        "parts_to_mesh_mm": dec.hausdorff["parts_to_mesh"] * 1000.0,
         "volume": dec.volume,
+        "threshold": dec.threshold,
+        "tries": dec.tries,
         "params": dict(dec.params),
         "cache_key": dec.cache_key,
     }
     log.info(
-        "%s: %d convex parts by %s%s, parts volume %.2f x mesh volume (%.2f s)",
-        props.name, len(dec.parts), dec.method, " (cached)" if dec.from_cache else "",
-        dec.volume / props.volume, dec.seconds,
+        "%s: %d convex parts by %s%s, %d vertices (at most %d per part), %.2f mm from the mesh "
+        "(Hausdorff), parts volume %.2f x mesh volume (%.2f s)",
+        props.name, len(dec.parts), dec.method, " (cached)" if dec.from_cache else "", dec.n_vertices,
+        dec.max_vertices_per_part, props.convex["hausdorff_mm"], dec.volume / props.volume, dec.seconds,
     )
+    if props.convex["hausdorff_mm"] > dec.params["max_hausdorff_mm"]:
+        log.warning(
+            "%s: convex parts are %.2f mm from the mesh (Hausdorff), above the bound of %.2f mm "
+            "(object_prep.convex.max_hausdorff_mm) after %d coacd runs: the physics collides "
+            "with a shape this far from the planned surface",
+            props.name, props.convex["hausdorff_mm"], dec.params["max_hausdorff_mm"], len(dec.tries),
+        )
     write_text(obj_text(mesh), mesh_out or out / MESH_FILE)
     write_text(convex_parts_text(dec.parts), convex_out or out / CONVEX_FILE)
     write_json(props.to_dict(), properties_out or out / PROPERTIES_FILE)

@@ -254,7 +254,9 @@ def test_convex_cache_hit_on_rerun_does_not_call_coacd(tmp_path, monkeypatch):
     second = objects.convex_decomposition(mesh, {"max_convex_hull": 4}, cache)
     assert len(calls) == 1
     assert (first.from_cache, second.from_cache) == (False, True)
-    assert first.cache_key == second.cache_key and len(list(cache.iterdir())) == 1
+    assert first.cache_key == second.cache_key
+    assert sorted(x.suffix for x in cache.iterdir()) == [".json", ".obj"]  # parts and the record of the runs
+    assert second.hausdorff == first.hausdorff and second.tries == first.tries
     assert len(second.parts) == len(first.parts) >= 2
     for a, b in zip(first.parts, second.parts):
         np.testing.assert_allclose(a.vertices, b.vertices, atol=1e-8)
@@ -262,6 +264,73 @@ def test_convex_cache_hit_on_rerun_does_not_call_coacd(tmp_path, monkeypatch):
     objects.convex_decomposition(mesh, {"max_convex_hull": 5}, cache)
     assert len(calls) == 2
     assert objects.convex_cache_key(mesh.copy().apply_scale(2.0), first.params) != first.cache_key
+
+
+def test_hausdorff_of_a_box_against_itself_is_zero():
+    box = trimesh.creation.box((0.1, 0.06, 0.04))
+    h = objects.convex_hausdorff(box, [box])
+    assert h["hausdorff"] < 1e-9
+
+
+def test_hausdorff_of_a_box_against_a_grown_box_is_the_growth_and_the_corner_diagonal():
+    d = 0.002
+    box = trimesh.creation.box((0.1, 0.06, 0.04))
+    grown = trimesh.creation.box((0.1 + 2 * d, 0.06 + 2 * d, 0.04 + 2 * d))
+    h = objects.convex_hausdorff(box, [grown])
+    # every point of the box's surface is d from the grown box's surface (measured to its
+    # surface although it lies inside it); the grown box's corners are d*sqrt(3) out
+    assert h["mesh_to_parts"] == pytest.approx(d, abs=1e-5)
+    assert h["parts_to_mesh"] == pytest.approx(d * np.sqrt(3), abs=1e-5)
+    assert h["hausdorff"] == max(h["mesh_to_parts"], h["parts_to_mesh"])
+
+
+def _notched_l(a: float = 0.02, height: float = 0.06) -> tuple[trimesh.Trimesh, list[trimesh.Trimesh]]:
+    """An L prism ([0,2a]x[0,a] + [0,a]x[0,2a], extruded) and its two boxes, which overlap."""
+    bar = trimesh.creation.box((2 * a, a, height))
+    bar.apply_translation([a, a / 2, height / 2])
+    post = trimesh.creation.box((a, 2 * a, height))
+    post.apply_translation([a / 2, a, height / 2])
+    return trimesh.boolean.union([bar, post], engine="manifold"), [bar, post]
+
+
+def test_hausdorff_of_an_l_against_its_hull_is_the_notch_depth():
+    a = 0.02
+    l_shape, _ = _notched_l(a)
+    h = objects.convex_hausdorff(l_shape, [l_shape.convex_hull])
+    # the notch's inner edge is a/sqrt(2) below the hull's face x + y = 3a (inside the
+    # hull: measured to its surface); the middle of that face is a/2 from the L
+    assert h["mesh_to_parts"] == pytest.approx(a / np.sqrt(2), abs=3e-4)
+    assert h["parts_to_mesh"] == pytest.approx(a / 2, abs=3e-4)
+
+
+def test_hausdorff_counts_only_the_union_surface_of_overlapping_or_touching_parts():
+    l_shape, (bar, post) = _notched_l()
+    assert objects.convex_hausdorff(l_shape, [bar, post])["hausdorff"] < 1e-4  # overlapping
+    # two halves of a box touching along a cut plane: the cut is no surface of the union
+    box = trimesh.creation.box((0.1, 0.06, 0.04))
+    left = trimesh.creation.box((0.05, 0.06, 0.04))
+    left.apply_translation([-0.025, 0, 0])
+    right = left.copy().apply_translation([0.05, 0, 0])
+    assert objects.convex_hausdorff(box, [left, right])["hausdorff"] < 1e-4
+
+
+def test_decomposition_refines_until_within_the_hausdorff_bound(monkeypatch):
+    calls = []
+    real = objects._run_coacd
+
+    def counting(mesh, params):
+        calls.append(params["threshold"])
+        return real(mesh, params)
+
+    monkeypatch.setattr(objects, "_run_coacd", counting)
+    mesh = _l_shape()
+    # one part (the hull) is 15 mm off in the L's notch; two parts fit
+    res = objects.convex_decomposition(mesh, {"max_convex_hull": 2, "threshold": 0.9, "max_tries": 4})
+    assert res.hausdorff["hausdorff"] * 1000 <= res.params["max_hausdorff_mm"]
+    assert len(calls) == len(res.tries) >= 1 and calls == sorted(calls, reverse=True)
+    assert res.threshold == calls[-1]
+    impossible = objects.convex_decomposition(mesh, {"max_convex_hull": 1, "max_tries": 2, "max_hausdorff_mm": 0.01})
+    assert len(impossible.tries) == 2 and impossible.hausdorff["hausdorff"] > 1e-5
 
 
 def test_unknown_convex_parameter_is_an_input_error():
