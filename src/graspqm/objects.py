@@ -49,13 +49,16 @@ CONVEX_CACHE_VERSION = 2
 #: Hausdorff distance between the mesh and its parts (:func:`convex_hausdorff`); while
 #: a decomposition is above it, coacd runs again with ``threshold`` times
 #: ``refine_factor``, at most ``max_tries`` runs in all, and the closest is kept. The
-#: other keys are coacd's (``decimate`` + ``max_ch_vertex``: at most that many vertices
-#: per part; ``max_convex_hull``: at most that many parts, -1 = no bound).
+#: ``max_part_vertices``: each part's hull simplified to at most this many vertices
+#: (:func:`simplify_hull`; 0 = as coacd made it). The other keys are coacd's
+#: (``max_convex_hull``: at most that many parts, -1 = no bound; ``decimate`` +
+#: ``max_ch_vertex``: coacd's own vertex cap, which shrinks parts more for the same cap).
 DEFAULT_CONVEX: dict[str, Any] = {
     "hull_ratio": 0.99,
     "max_hausdorff_mm": 2.0,
     "max_tries": 3,
     "refine_factor": 0.5,
+    "max_part_vertices": 0,
     "threshold": 0.08,
     "max_convex_hull": 24,
     "preprocess_mode": "auto",
@@ -71,7 +74,7 @@ DEFAULT_CONVEX: dict[str, Any] = {
 }
 
 #: Keys of :data:`DEFAULT_CONVEX` that are graspqm's, not coacd's.
-_OWN_CONVEX_KEYS = ("hull_ratio", "max_hausdorff_mm", "max_tries", "refine_factor")
+_OWN_CONVEX_KEYS = ("hull_ratio", "max_hausdorff_mm", "max_tries", "refine_factor", "max_part_vertices")
 
 # Relative size below which a mesh counts as flat (no thickness in some direction).
 _FLAT_RTOL = 1e-6
@@ -546,9 +549,65 @@ def _run_coacd(mesh: trimesh.Trimesh, params: Mapping[str, Any]) -> list[tuple[n
     return [(np.asarray(v, dtype=float), np.asarray(f, dtype=np.int64)) for v, f in parts]
 
 
+def simplify_hull(vertices: np.ndarray, max_vertices: int) -> np.ndarray:
+    """At most ``max_vertices`` of a convex part's vertices whose hull stays closest to it.
+
+    Greedy farthest-point insertion (Quickhull stopped early): start from the extreme
+    points of a tetrahedron, then add the vertex farthest outside the current hull until
+    ``max_vertices`` are kept or every vertex is inside. The simplified hull lies inside
+    the part; it is within the largest remaining outside distance of it.
+
+    Parameters
+    ----------
+    vertices : (n, 3) float
+    max_vertices : int
+        At least 4.
+
+    Returns
+    -------
+    kept : (k, 3) float
+        ``k <= max_vertices`` of ``vertices``.
+    """
+    from scipy.spatial import ConvexHull
+
+    v = np.asarray(vertices, dtype=float)
+    if len(v) <= max_vertices:
+        return v
+    centre = v.mean(axis=0)
+    first = int(np.argmax(np.linalg.norm(v - centre, axis=1)))
+    second = int(np.argmax(np.linalg.norm(v - v[first], axis=1)))
+    line = v[second] - v[first]
+    off = np.cross(v - v[first], line)
+    third = int(np.argmax(np.linalg.norm(off, axis=1)))
+    normal = np.cross(line, v[third] - v[first])
+    fourth = int(np.argmax(np.abs((v - v[first]) @ normal)))
+    kept = list(dict.fromkeys([first, second, third, fourth]))
+    if len(kept) < 4:
+        return v
+    hull = ConvexHull(v[kept], incremental=True)
+    while len(kept) < max_vertices:
+        outside = (v @ hull.equations[:, :3].T + hull.equations[:, 3]).max(axis=1)
+        outside[kept] = -np.inf
+        far = int(np.argmax(outside))
+        if outside[far] <= 1e-9:
+            break
+        kept.append(far)
+        hull.add_points(v[far : far + 1])
+    hull.close()
+    return v[kept]
+
+
 def _coacd_parts(mesh: trimesh.Trimesh, params: Mapping[str, Any]) -> list[trimesh.Trimesh]:
-    """coacd's parts, each re-hulled: every part pybullet gets is exactly convex and wound outward."""
-    parts = [trimesh.convex.convex_hull(v) for v, _ in _run_coacd(mesh, params) if len(v) >= 4]
+    """coacd's parts, each re-hulled (every part pybullet gets is exactly convex and wound
+    outward) and simplified to ``max_part_vertices`` when that is set."""
+    cap = int(params.get("max_part_vertices", 0))
+    parts = []
+    for v, _ in _run_coacd(mesh, params):
+        if len(v) < 4:
+            continue
+        if cap >= 4:
+            v = simplify_hull(v, cap)
+        parts.append(trimesh.convex.convex_hull(v))
     return [p for p in parts if p.volume > 0]
 
 
@@ -626,10 +685,11 @@ def convex_decomposition(
 
 
 #: Each part is grown by this much (Minkowski sum with an octahedron) before the union:
-#: coacd's parts only touch along its cut planes, and a boolean keeps two touching faces
-#: as an inner wall; grown, they overlap and merge. The union's surface moves by at most
-#: this, m.
-UNION_GROWTH = 2e-5
+#: coacd's parts touch along its cut planes, or leave slits of tens of micrometres
+#: between them, and a boolean keeps the two faces as an inner wall; grown, they
+#: overlap and merge. So slits narrower than twice this count as closed (no finger
+#: enters them) and the union's surface moves by at most sqrt(3) times this, m.
+UNION_GROWTH = 5e-5
 
 _OCTAHEDRON = np.vstack([np.eye(3), -np.eye(3)])
 
@@ -665,7 +725,9 @@ def _surface_points(mesh: trimesh.Trimesh, spacing: float, seed: int, max_points
     return np.vstack([np.asarray(mesh.vertices, dtype=float), samples])
 
 
-def _max_distance(points: np.ndarray, surface: trimesh.Trimesh, k: int = 8) -> float:
+def _max_distance(
+    points: np.ndarray, surface: trimesh.Trimesh, k: int = 8, keep: Any = None, chunk: int = 512
+) -> float:
     """Largest distance from ``points`` to ``surface``, exact (up to float rounding).
 
     The surface is split into triangles of edges at most 3 mm (the same surface);
@@ -673,14 +735,17 @@ def _max_distance(points: np.ndarray, surface: trimesh.Trimesh, k: int = 8) -> f
     ``u``, and every other triangle is at least ``d_k - r`` away (``d_k`` the k-th
     centroid distance, ``r`` the largest centroid-to-vertex distance), a lower bound.
     Only points whose bounds leave them a chance of being the largest get an exact
-    query (trimesh.proximity.closest_point on the original surface), so the result is the exact maximum at a
-    fraction of the cost of querying every point.
+    query (trimesh.proximity.closest_point on the original surface), so the result is
+    the exact maximum at a fraction of the cost of querying every point. ``keep``
+    (points -> bool mask), when given, drops points from the maximum; it is asked only
+    about the points that could be the largest, most distant first.
     """
     from scipy.spatial import cKDTree
 
+    if len(points) == 0:
+        return 0.0
     v, f = trimesh.remesh.subdivide_to_size(surface.vertices, surface.faces, 0.003)
-    fine = trimesh.Trimesh(v, f, process=False)
-    tri = fine.triangles
+    tri = trimesh.Trimesh(v, f, process=False).triangles
     centres = tri.mean(axis=1)
     r = float(np.linalg.norm(tri - centres[:, None, :], axis=2).max())
     k = min(k, len(tri))
@@ -689,12 +754,23 @@ def _max_distance(points: np.ndarray, surface: trimesh.Trimesh, k: int = 8) -> f
     rep = np.repeat(points, k, axis=0)
     near = trimesh.triangles.closest_point(tri[idx.ravel()], rep)
     upper = np.linalg.norm(near - rep, axis=1).reshape(len(points), k).min(axis=1)
-    lower = np.minimum(upper, np.maximum(dc[:, -1] - r, 0.0))
-    best = float(lower.max())
-    open_ = np.flatnonzero(upper > best)
-    if len(open_):
-        exact = trimesh.proximity.closest_point(surface, points[open_])[1]
-        best = max(best, float(exact.max()))
+    if keep is None:
+        lower = np.minimum(upper, np.maximum(dc[:, -1] - r, 0.0))
+        best = float(lower.max())
+        open_ = np.flatnonzero(upper > best)
+        if len(open_):
+            best = max(best, float(trimesh.proximity.closest_point(surface, points[open_])[1].max()))
+        return best
+    best = 0.0
+    order = np.argsort(-upper, kind="stable")
+    for start in range(0, len(order), chunk):
+        ids = order[start : start + chunk]
+        ids = ids[upper[ids] > best]
+        if len(ids) == 0:
+            break
+        ids = ids[np.asarray(keep(points[ids]), dtype=bool)]
+        if len(ids):
+            best = max(best, float(trimesh.proximity.closest_point(surface, points[ids])[1].max()))
     return best
 
 
@@ -742,7 +818,8 @@ def convex_hausdorff(
     a = _surface_points(mesh, spacing, seed, max_points)
     b = _surface_points(union, spacing, seed + 1, max_points)
     m2p = _max_distance(a, union)
-    p2m = _max_distance(b, mesh)
+    outside = (lambda x: ~mesh.contains(x)) if mesh.is_watertight else None
+    p2m = _max_distance(b, mesh, keep=outside)
     return {"hausdorff": max(m2p, p2m), "mesh_to_parts": m2p, "parts_to_mesh": p2m}
 
 

@@ -305,13 +305,22 @@ def test_hausdorff_of_an_l_against_its_hull_is_the_notch_depth():
 
 def test_hausdorff_counts_only_the_union_surface_of_overlapping_or_touching_parts():
     l_shape, (bar, post) = _notched_l()
-    assert objects.convex_hausdorff(l_shape, [bar, post])["hausdorff"] < 1e-4  # overlapping
+    growth = objects.UNION_GROWTH
+    assert objects.convex_hausdorff(l_shape, [bar, post])["hausdorff"] < np.sqrt(3) * growth  # overlapping
     # two halves of a box touching along a cut plane: the cut is no surface of the union
     box = trimesh.creation.box((0.1, 0.06, 0.04))
     left = trimesh.creation.box((0.05, 0.06, 0.04))
     left.apply_translation([-0.025, 0, 0])
     right = left.copy().apply_translation([0.05, 0, 0])
-    assert objects.convex_hausdorff(box, [left, right])["hausdorff"] < 1e-4
+    assert objects.convex_hausdorff(box, [left, right])["hausdorff"] < np.sqrt(3) * growth
+    # a slit narrower than twice the growth is closed too
+    right.apply_translation([growth, 0, 0])
+    assert objects.convex_hausdorff(box, [left, right])["hausdorff"] < 2 * growth
+    # a 1 mm slit: its walls, 20 mm inside the solid, are out of a finger's reach; the
+    # box's surface over it is at most half the slit from a part
+    right.apply_translation([0.001 - growth, 0, 0])
+    h = objects.convex_hausdorff(box, [left, right])
+    assert h["parts_to_mesh"] < 1e-4 and h["mesh_to_parts"] <= 0.0005 + 1e-6
 
 
 def test_decomposition_refines_until_within_the_hausdorff_bound(monkeypatch):
