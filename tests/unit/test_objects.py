@@ -318,8 +318,9 @@ def test_hausdorff_counts_only_the_union_surface_of_overlapping_or_touching_part
     assert objects.convex_hausdorff(box, [left, right])["hausdorff"] < 2 * growth
     # a 1 mm slit: its walls, 20 mm inside the solid, are out of a finger's reach; the
     # box's surface over it is at most half the slit from a part
-    right.apply_translation([0.001 - growth, 0, 0])
-    h = objects.convex_hausdorff(box, [left, right])
+    narrow = trimesh.creation.box((0.049, 0.06, 0.04))
+    narrow.apply_translation([0.0255, 0, 0])
+    h = objects.convex_hausdorff(box, [left, narrow])
     assert h["parts_to_mesh"] < 1e-4 and h["mesh_to_parts"] <= 0.0005 + 1e-6
 
 
