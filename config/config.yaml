@@ -66,7 +66,12 @@ object_prep:
   stable_pose_floor: 0.05   # drop resting poses less likely than this
   max_stable_poses: 4       # keep at most this many, most likely first
   cache_dir: results/.cache/convex
-  convex: {threshold: 0.08, max_convex_hull: 24, preprocess_resolution: 30}   # coacd
+  convex:                   # physics geometry (docs/objects.md, "Convex decomposition")
+    max_hausdorff_mm: 2.0   # mm: bound on the distance between the mesh and its convex parts (warned above)
+    threshold: 0.03         # coacd concavity threshold of the first run (lower = more, finer parts)
+    max_tries: 2            # coacd runs at most, the threshold halved each time while above the bound
+    max_convex_hull: 128    # at most this many parts per object
+    max_part_vertices: 64   # at most this many vertices per part (each part's hull simplified)
 
 candidates:                 # graspqm.candidates; mm where it says so
   n_accepted: 250           # accepted candidates per hand x object (hands may override)

@@ -56,11 +56,11 @@ CONVEX_CACHE_VERSION = 2
 DEFAULT_CONVEX: dict[str, Any] = {
     "hull_ratio": 0.99,
     "max_hausdorff_mm": 2.0,
-    "max_tries": 3,
+    "max_tries": 2,
     "refine_factor": 0.5,
-    "max_part_vertices": 0,
-    "threshold": 0.08,
-    "max_convex_hull": 24,
+    "max_part_vertices": 64,
+    "threshold": 0.03,
+    "max_convex_hull": 128,
     "preprocess_mode": "auto",
     "preprocess_resolution": 30,
     "resolution": 500,
@@ -618,8 +618,8 @@ def convex_decomposition(
 ) -> ConvexResult:
     """Convex parts of a mesh for pybullet, within a Hausdorff bound of it where coacd can.
 
-    The mesh's hull when the mesh is nearly convex (``hull_ratio``) and the hull is
-    within ``max_hausdorff_mm``; else coacd, run again with a finer ``threshold``
+    The mesh's hull (simplified to ``max_part_vertices``) when the mesh is nearly
+    convex (``hull_ratio``) and the hull is within ``max_hausdorff_mm``; else coacd, run again with a finer ``threshold``
     (times ``refine_factor``) while its parts are farther than ``max_hausdorff_mm``
     from the mesh, at most ``max_tries`` runs; the closest parts are kept (the caller
     warns when they are still above the bound).
@@ -639,6 +639,8 @@ def convex_decomposition(
     t0 = time.perf_counter()
     hull = mesh.convex_hull
     if mesh.is_watertight and mesh.volume >= params["hull_ratio"] * hull.volume:
+        if int(params["max_part_vertices"]) >= 4:
+            hull = trimesh.convex.convex_hull(simplify_hull(hull.vertices, int(params["max_part_vertices"])))
         h = convex_hausdorff(mesh, [hull])
         if h["hausdorff"] <= bound:
             return ConvexResult([hull], "hull", params, None, False, time.perf_counter() - t0, h)

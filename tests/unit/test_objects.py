@@ -343,6 +343,34 @@ def test_decomposition_refines_until_within_the_hausdorff_bound(monkeypatch):
     assert len(impossible.tries) == 2 and impossible.hausdorff["hausdorff"] > 1e-5
 
 
+def test_simplified_hull_keeps_at_most_the_cap_of_the_parts_vertices_and_stays_inside():
+    sphere = trimesh.creation.icosphere(subdivisions=3, radius=0.03)  # 642 vertices
+    errors = []
+    for cap in (16, 32, 64):
+        kept = objects.simplify_hull(sphere.vertices, cap)
+        assert len(kept) <= cap
+        # a subset of the part's vertices, so its hull lies inside the part
+        assert np.all(np.min(np.linalg.norm(kept[:, None] - sphere.vertices[None], axis=2), axis=1) == 0)
+        errors.append(objects.convex_hausdorff(sphere, [trimesh.convex.convex_hull(kept)])["hausdorff"])
+    assert errors[0] > errors[1] > errors[2] > 0
+    assert len(objects.simplify_hull(sphere.vertices[:10], 64)) == 10  # under the cap: unchanged
+
+
+def test_properties_record_parts_vertices_and_distance_and_warn_above_the_bound(tmp_path, caplog):
+    src = _write(_l_shape(), tmp_path / "l.obj")
+    props = run_prepare_object(src, tmp_path / "ok", name="ell", variants={"v": {"mass": 0.3}})
+    c = props.convex
+    assert c["n_parts"] >= 2 and c["n_vertices"] >= 8 * c["n_parts"] - 8
+    assert c["max_vertices_per_part"] <= c["params"]["max_part_vertices"]
+    assert 0 <= c["hausdorff_mm"] <= 2.0 and c["hausdorff_mm"] == max(c["mesh_to_parts_mm"], c["parts_to_mesh_mm"])
+    assert len(c["tries"]) == 1 and c["threshold"] == c["params"]["threshold"]
+    assert not [r for r in caplog.records if r.levelno >= logging.WARNING]
+    with caplog.at_level(logging.WARNING, logger="graspqm.objects"):
+        run_prepare_object(src, tmp_path / "far", name="ell", variants={"v": {"mass": 0.3}},
+                           convex={"max_convex_hull": 1, "max_tries": 1})
+    assert any("ell" in r.getMessage() and "above the bound of 2.00 mm" in r.getMessage() for r in caplog.records)
+
+
 def test_unknown_convex_parameter_is_an_input_error():
     with pytest.raises(InputError, match=r"\[convex\.thresh\]"):
         objects.convex_params({"thresh": 0.1})

@@ -124,10 +124,14 @@ properties:
       convex:
         type: object
         default: {}
-        description: coacd parameters for the convex decomposition used by the physics.
+        description: The convex decomposition used by the physics (coacd, graspqm.objects.convex_decomposition).
         properties:
-          threshold: {type: number, exclusiveMinimum: 0, default: 0.08, description: "coacd concavity threshold (lower = more parts)."}
-          max_convex_hull: {type: integer, default: 24, description: "Upper bound on the number of parts (-1 = no bound)."}
+          max_hausdorff_mm: {type: number, exclusiveMinimum: 0, default: 2.0, description: "Bound on the Hausdorff distance between the mesh and its convex parts, mm; coacd reruns finer while above it, and an object still above it is warned about."}
+          threshold: {type: number, exclusiveMinimum: 0, default: 0.03, description: "coacd concavity threshold of the first run (lower = more parts)."}
+          max_tries: {type: integer, minimum: 1, default: 2, description: "coacd runs at most per object; each rerun halves the threshold (refine_factor)."}
+          refine_factor: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.5, description: "Threshold factor from one coacd run to the next."}
+          max_convex_hull: {type: integer, default: 128, description: "Upper bound on the number of parts (-1 = no bound)."}
+          max_part_vertices: {type: integer, minimum: 0, default: 64, description: "Each part's hull simplified to at most this many vertices (0 = as coacd made it)."}
           preprocess_resolution: {type: integer, minimum: 10, default: 30, description: "coacd manifold pre-processing resolution."}
 
   candidates:
