@@ -1,0 +1,224 @@
+"""Physics geometry: Hausdorff distance and pybullet step cost against part and vertex counts.
+
+For each object (the nine bundled stand-ins at the study's scale, and a few real meshes
+that ship with pybullet, pybullet_data, at the scales of their URDFs) and each named
+decomposition setting, this builds the convex parts with
+``graspqm.objects.convex_decomposition`` (no cache), measures their Hausdorff distance
+to the mesh (``convex_hausdorff``) and times ``stepSimulation`` in a small scene: the
+object resting on a plane, three box fingers pressing it at the height of its centre of
+mass from 120 degrees apart (each held by a constraint of at most 5 N). Timings are the
+CPU time of this single-threaded process (other jobs on a shared machine count less
+than in wall time): ``step_ms`` is the best of ``--repeat`` runs of ``--steps`` steps,
+after one second (240 steps) of settling.
+
+Writes ``benchmarks/results/convex.csv`` (one row per object x setting, with the commit
+and the machine) and ``docs/img/convex_tradeoff.png`` (step cost against vertices and
+against parts, coloured by the Hausdorff distance).
+
+    .venv/bin/python benchmarks/bench_convex.py [--jobs 2] [--objects bowl_022 duck] [--settings before after]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from multiprocessing import Pool
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "src"))
+
+from graspqm.objects import convex_decomposition, convex_params, convex_parts_text, load_mesh  # noqa: E402
+
+CONFIG = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
+
+#: Real meshes from pybullet_data: (file, scale of its URDF).
+REAL = {
+    "duck": ("duck.obj", 0.05),          # duck_vhacd.urdf
+    "mug": ("objects/mug.obj", 1.0),     # objects/mug.urdf (open mesh)
+    "bunny": ("bunny.obj", 0.1),         # no URDF: scaled to 20 cm tall
+}
+
+_ONE = {"max_tries": 1}
+#: Named settings (overrides of DEFAULT_CONVEX). "before" is the study's old config;
+#: "after" is the current config/config.yaml's object_prep.convex.
+SETTINGS: dict[str, dict] = {
+    "before": {"threshold": 0.08, "max_convex_hull": 24, "preprocess_resolution": 30, "max_part_vertices": 0, **_ONE},
+    "t0.05": {"threshold": 0.05, "max_convex_hull": -1, "max_part_vertices": 0, **_ONE},
+    "t0.03": {"threshold": 0.03, "max_convex_hull": -1, "max_part_vertices": 0, **_ONE},
+    "t0.03 parts<=48": {"threshold": 0.03, "max_convex_hull": 48, "max_part_vertices": 0, **_ONE},
+    "t0.03 v<=64": {"threshold": 0.03, "max_convex_hull": -1, "max_part_vertices": 64, **_ONE},
+    "t0.03 v<=32": {"threshold": 0.03, "max_convex_hull": -1, "max_part_vertices": 32, **_ONE},
+    "t0.03 coacd-decimate 64": {"threshold": 0.03, "max_convex_hull": -1, "decimate": True, "max_ch_vertex": 64,
+                                "max_part_vertices": 0, **_ONE},
+    "after": dict(CONFIG["object_prep"].get("convex") or {}),
+}
+
+
+def objects() -> dict[str, tuple[Path, float]]:
+    """name -> (mesh file, scale): the study's nine, then the real meshes."""
+    import pybullet_data
+
+    out = {name: (REPO / e["mesh"], float(e.get("scale", 1.0))) for name, e in CONFIG["objects"].items()}
+    data = Path(pybullet_data.getDataPath())
+    out.update({name: (data / f, s) for name, (f, s) in REAL.items()})
+    return out
+
+
+def step_cost(parts_file: Path, mesh, steps: int, repeats: int) -> tuple[float, float]:
+    """Best CPU ms per step of the pressing scene, and the mean object contact count."""
+    import pybullet as p
+
+    c = p.connect(p.DIRECT)
+    try:
+        p.setGravity(0, 0, -9.81, physicsClientId=c)
+        p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c), physicsClientId=c)
+        com = np.asarray(mesh.center_mass if mesh.is_watertight else mesh.convex_hull.center_mass)
+        shape = p.createCollisionShape(p.GEOM_MESH, fileName=str(parts_file), physicsClientId=c)
+        lift = -mesh.bounds[0][2] + 0.0005
+        body = p.createMultiBody(0.2, shape, basePosition=(com + [0, 0, lift]).tolist(),
+                                 baseInertialFramePosition=com.tolist(), physicsClientId=c)
+        box = p.createCollisionShape(p.GEOM_BOX, halfExtents=[0.006, 0.006, 0.02], physicsClientId=c)
+        reach = 0.5 * float(np.hypot(*mesh.extents[:2])) + 0.01
+        z = float(com[2] + lift)
+        for k in range(3):
+            a = 2 * np.pi * k / 3
+            start = [com[0] + reach * np.cos(a), com[1] + reach * np.sin(a), z]
+            finger = p.createMultiBody(0.05, box, basePosition=start, physicsClientId=c)
+            cid = p.createConstraint(finger, -1, -1, -1, p.JOINT_FIXED, [0, 0, 0], [0, 0, 0], start, physicsClientId=c)
+            p.changeConstraint(cid, [com[0], com[1], z], maxForce=5.0, physicsClientId=c)
+        for _ in range(240):
+            p.stepSimulation(physicsClientId=c)
+        best, contacts = np.inf, []
+        for _ in range(repeats):
+            t0 = time.process_time()
+            for _ in range(steps):
+                p.stepSimulation(physicsClientId=c)
+            best = min(best, time.process_time() - t0)
+            contacts.append(len(p.getContactPoints(bodyA=body, physicsClientId=c)))
+        return 1000.0 * best / steps, float(np.mean(contacts))
+    finally:
+        p.disconnect(c)
+
+
+def bench_object(task: tuple[str, Path, float, list[str], int, int]) -> list[dict]:
+    name, path, scale, settings, steps, repeats = task
+    mesh = load_mesh(path, scale)
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for label in settings:
+            params = convex_params(SETTINGS[label])
+            t0, w0 = time.process_time(), time.perf_counter()
+            dec = convex_decomposition(mesh, params)
+            cpu, wall = time.process_time() - t0, time.perf_counter() - w0
+            parts_file = Path(tmp) / f"{label}.obj"
+            parts_file.write_text(convex_parts_text(dec.parts))
+            ms, contacts = step_cost(parts_file, mesh, steps, repeats)
+            volume = mesh.volume if mesh.is_watertight else mesh.convex_hull.volume
+            rows.append({
+                "object": name, "scale": scale, "setting": label, "method": dec.method,
+                "threshold": dec.threshold, "coacd_runs": len(dec.tries), "n_parts": len(dec.parts),
+                "n_vertices": dec.n_vertices, "max_vertices_per_part": dec.max_vertices_per_part,
+                "hausdorff_mm": 1000 * dec.hausdorff["hausdorff"],
+                "mesh_to_parts_mm": 1000 * dec.hausdorff["mesh_to_parts"],
+                "parts_to_mesh_mm": 1000 * dec.hausdorff["parts_to_mesh"],
+                "volume_ratio": dec.volume / volume, "mesh_watertight": bool(mesh.is_watertight),
+                "decompose_cpu_s": cpu, "decompose_wall_s": wall, "step_ms": ms, "contacts": contacts,
+            })
+            r = rows[-1]
+            print(f"{name:12s} {label:24s} parts {r['n_parts']:4d} vertices {r['n_vertices']:5d} "
+                  f"H {r['hausdorff_mm']:6.2f} mm vol {r['volume_ratio']:.2f} step {ms:.3f} ms "
+                  f"decompose {cpu:.1f} s cpu", flush=True)
+    return rows
+
+
+def machine() -> str:
+    model = ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{platform.machine()} {model} x{os.cpu_count()}, {platform.python_implementation()} {platform.python_version()}"
+
+
+def commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True,
+                              check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def figure(df: pd.DataFrame, path: Path, bound: float) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import TwoSlopeNorm
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.4), sharey=True, constrained_layout=True)
+    norm = TwoSlopeNorm(vmin=0.0, vcenter=bound, vmax=max(3 * bound, float(df["hausdorff_mm"].clip(upper=10).max())))
+    within = df["hausdorff_mm"] <= bound
+    for ax, x, label in ((axes[0], "n_vertices", "vertices over all parts"), (axes[1], "n_parts", "convex parts")):
+        for mask, marker in ((within, "o"), (~within, "X")):
+            sc = ax.scatter(df.loc[mask, x], df.loc[mask, "step_ms"], c=df.loc[mask, "hausdorff_mm"].clip(upper=10),
+                            cmap="RdYlGn_r", norm=norm, marker=marker, s=36, edgecolors="k", linewidths=0.3)
+        after = df[df["setting"] == "after"]
+        ax.scatter(after[x], after["step_ms"], facecolors="none", edgecolors="k", s=120, linewidths=1.0,
+                   label="chosen setting (after)")
+        ax.set_xscale("log")
+        ax.set_xlabel(label)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].set_ylabel("pybullet step, CPU ms (object + plane + 3 pressing fingers)")
+    axes[0].legend(loc="upper left", fontsize=8)
+    cb = fig.colorbar(sc, ax=axes, shrink=0.9)
+    cb.set_label(f"Hausdorff distance to the mesh, mm (o: <= {bound:g} mm, X: above; clipped at 10)")
+    fig.suptitle("Physics geometry: step cost against vertices and parts, by setting and object")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--objects", nargs="*", help="default: the nine and the real meshes")
+    ap.add_argument("--settings", nargs="*", choices=list(SETTINGS), help="default: all")
+    ap.add_argument("--steps", type=int, default=240)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--jobs", type=int, default=1, help="objects benchmarked in parallel")
+    ap.add_argument("--out", type=Path, default=REPO / "benchmarks" / "results" / "convex.csv")
+    ap.add_argument("--figure", type=Path, default=REPO / "docs" / "img" / "convex_tradeoff.png")
+    a = ap.parse_args(argv)
+    objs = objects()
+    names = a.objects or list(objs)
+    settings = a.settings or list(SETTINGS)
+    tasks = [(n, objs[n][0], objs[n][1], settings, a.steps, a.repeat) for n in names]
+    if a.jobs > 1:
+        with Pool(a.jobs) as pool:
+            rows = [r for rs in pool.map(bench_object, tasks, chunksize=1) for r in rs]
+    else:
+        rows = [r for t in tasks for r in bench_object(t)]
+    df = pd.DataFrame(rows)
+    df.insert(0, "commit", commit())
+    df.insert(1, "machine", machine())
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    df.to_csv(a.out, index=False, float_format="%.4g")
+    bound = float(convex_params(SETTINGS["after"])["max_hausdorff_mm"])
+    figure(df, a.figure, bound)
+    print(f"wrote {a.out} and {a.figure}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
