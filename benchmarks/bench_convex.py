@@ -12,10 +12,10 @@ than in wall time): ``step_ms`` is the best of ``--repeat`` runs of ``--steps`` 
 after one second (240 steps) of settling.
 
 Writes ``benchmarks/results/convex.csv`` (one row per object x setting, with the commit
-and the machine) and ``docs/img/convex_tradeoff.png`` (step cost against vertices and
+and the machine), ``benchmarks/results/convex.md`` (before/after per object) and ``docs/img/convex_tradeoff.png`` (step cost against vertices and
 against parts, coloured by the Hausdorff distance).
 
-    .venv/bin/python benchmarks/bench_convex.py [--jobs 2] [--objects bowl_022 duck] [--settings before after]
+    .venv/bin/python benchmarks/bench_convex.py [--jobs 2] [--objects bowl_022 duck] [--settings before after] [--merge]
 """
 
 from __future__ import annotations
@@ -118,7 +118,11 @@ def bench_object(task: tuple[str, Path, float, list[str], int, int]) -> list[dic
         for label in settings:
             params = convex_params(SETTINGS[label])
             t0, w0 = time.process_time(), time.perf_counter()
-            dec = convex_decomposition(mesh, params)
+            try:
+                dec = convex_decomposition(mesh, params)
+            except Exception as e:  # a benchmark reports, it does not stop the other rows
+                print(f"{name:12s} {label:24s} FAILED: {type(e).__name__}: {e}", flush=True)
+                continue
             cpu, wall = time.process_time() - t0, time.perf_counter() - w0
             parts_file = Path(tmp) / f"{label}.obj"
             parts_file.write_text(convex_parts_text(dec.parts))
@@ -190,6 +194,46 @@ def figure(df: pd.DataFrame, path: Path, bound: float) -> None:
     fig.savefig(path, dpi=120)
 
 
+def summary(df: pd.DataFrame, bound: float) -> str:
+    """Markdown: the before/after table per object, then every setting's totals."""
+    cols = ["n_parts", "n_vertices", "max_vertices_per_part", "hausdorff_mm", "volume_ratio", "step_ms",
+            "decompose_cpu_s"]
+    lines = [
+        "# Physics geometry: convex parts, Hausdorff distance, pybullet step cost",
+        "",
+        f"Commit {', '.join(sorted(df['commit'].astype(str).unique()))}; machine: {df['machine'].iloc[0]}.",
+        "Step: CPU ms per `stepSimulation` of the object on a plane pressed by three box fingers (best of "
+        "the repeats); decompose: CPU s of `convex_decomposition` (coacd runs and the distance measurements).",
+        f"Bound: {bound:g} mm. `before` = the old config (threshold 0.08, at most 24 parts, no vertex cap, one run); "
+        "`after` = config/config.yaml now.",
+        "",
+        "| object | parts | vertices | max/part | Hausdorff mm | parts vol / mesh vol | step ms | decompose s |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name, g in df.groupby("object", sort=False):
+        b = g[g["setting"] == "before"]
+        a = g[g["setting"] == "after"]
+        if b.empty or a.empty:
+            continue
+        b, a = b.iloc[0], a.iloc[0]
+        cells = []
+        for c in cols:
+            fmt = "{:.0f}" if c in ("n_parts", "n_vertices", "max_vertices_per_part") else (
+                "{:.3f}" if c == "step_ms" else ("{:.1f}" if c == "decompose_cpu_s" else "{:.2f}"))
+            cells.append(f"{fmt.format(b[c])} -> {fmt.format(a[c])}")
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += ["", "Every setting (sums and maxima over the objects):", "",
+              "| setting | objects | within bound | parts | vertices | max Hausdorff mm | step ms (sum) | decompose s (sum) |",
+              "|---|---|---|---|---|---|---|---|"]
+    for label, g in df.groupby("setting", sort=False):
+        lines.append(
+            f"| {label} | {len(g)} | {int((g['hausdorff_mm'] <= bound).sum())} | {int(g['n_parts'].sum())} "
+            f"| {int(g['n_vertices'].sum())} | {g['hausdorff_mm'].max():.2f} | {g['step_ms'].sum():.3f} "
+            f"| {g['decompose_cpu_s'].sum():.1f} |")
+    lines += ["", "Command: `.venv/bin/python benchmarks/bench_convex.py --jobs 2` (rows in `convex.csv`).", ""]
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--objects", nargs="*", help="default: the nine and the real meshes")
@@ -199,7 +243,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=1, help="objects benchmarked in parallel")
     ap.add_argument("--out", type=Path, default=REPO / "benchmarks" / "results" / "convex.csv")
     ap.add_argument("--figure", type=Path, default=REPO / "docs" / "img" / "convex_tradeoff.png")
+    ap.add_argument("--report-only", action="store_true", help="rewrite the table and figure from --out")
+    ap.add_argument("--merge", action="store_true",
+                    help="replace only the rows of these objects x settings in an existing --out")
     a = ap.parse_args(argv)
+    bound = float(convex_params(SETTINGS["after"])["max_hausdorff_mm"])
+    if a.report_only:
+        df = pd.read_csv(a.out)
+        figure(df, a.figure, bound)
+        a.out.with_suffix(".md").write_text(summary(df, bound))
+        return 0
     objs = objects()
     names = a.objects or list(objs)
     settings = a.settings or list(SETTINGS)
@@ -212,11 +265,15 @@ def main(argv: list[str] | None = None) -> int:
     df = pd.DataFrame(rows)
     df.insert(0, "commit", commit())
     df.insert(1, "machine", machine())
+    if a.merge and a.out.is_file():
+        old = pd.read_csv(a.out)
+        mine = old["object"].isin(names) & old["setting"].isin(settings)
+        df = pd.concat([old[~mine], df], ignore_index=True)
     a.out.parent.mkdir(parents=True, exist_ok=True)
     df.to_csv(a.out, index=False, float_format="%.4g")
-    bound = float(convex_params(SETTINGS["after"])["max_hausdorff_mm"])
     figure(df, a.figure, bound)
-    print(f"wrote {a.out} and {a.figure}")
+    a.out.with_suffix(".md").write_text(summary(df, bound))
+    print(f"wrote {a.out}, {a.out.with_suffix('.md')} and {a.figure}")
     return 0
 
 

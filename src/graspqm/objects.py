@@ -568,7 +568,7 @@ def simplify_hull(vertices: np.ndarray, max_vertices: int) -> np.ndarray:
     kept : (k, 3) float
         ``k <= max_vertices`` of ``vertices``.
     """
-    from scipy.spatial import ConvexHull
+    from scipy.spatial import ConvexHull, QhullError
 
     v = np.asarray(vertices, dtype=float)
     if len(v) <= max_vertices:
@@ -584,16 +584,17 @@ def simplify_hull(vertices: np.ndarray, max_vertices: int) -> np.ndarray:
     kept = list(dict.fromkeys([first, second, third, fourth]))
     if len(kept) < 4:
         return v
-    hull = ConvexHull(v[kept], incremental=True)
     while len(kept) < max_vertices:
-        outside = (v @ hull.equations[:, :3].T + hull.equations[:, 3]).max(axis=1)
+        try:
+            planes = ConvexHull(v[kept]).equations
+        except QhullError:  # nearly flat so far (a thin part): joggle, only to pick the next point
+            planes = ConvexHull(v[kept], qhull_options="QJ").equations
+        outside = (v @ planes[:, :3].T + planes[:, 3]).max(axis=1)
         outside[kept] = -np.inf
         far = int(np.argmax(outside))
         if outside[far] <= 1e-9:
             break
         kept.append(far)
-        hull.add_points(v[far : far + 1])
-    hull.close()
     return v[kept]
 
 
