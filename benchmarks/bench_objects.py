@@ -31,14 +31,15 @@ def bench(convex: dict, out_root: Path) -> list[dict]:
     rows = []
     for name in NAMES:
         mesh = REPO / "resources" / "objects" / f"{name}.obj"
-        times = []
+        times, cpu = [], []
         for run in ("cold", "warm"):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             props = run_prepare_object(
                 mesh, out_root / run / name, name=name, variants={"standard": {"density": 500.0}},
                 convex=convex, cache_dir=cache, log=log,
             )
             times.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
         rows.append(
             {
                 "object": name,
@@ -46,6 +47,9 @@ def bench(convex: dict, out_root: Path) -> list[dict]:
                 "parts": props.convex["n_parts"],
                 "method": props.convex["method"],
                 "parts_volume": props.convex["volume"] / props.volume,
+                "vertices": props.convex["n_vertices"],
+                "hausdorff": props.convex["hausdorff_mm"],
+                "cold_cpu": cpu[0],
                 "poses": len(props.stable_poses),
                 "cold": times[0],
                 "warm": times[1],
@@ -62,19 +66,22 @@ def table(rows: list[dict], convex: dict) -> str:
         f"Machine: {platform.machine()}, {platform.python_implementation()} {platform.python_version()}; "
         "one process. Cold = empty convex cache (coacd runs), warm = rerun with the cache filled.",
         f"coacd parameters: `{ {k: v for k, v in convex.items()} }`.",
-        "`parts vol` is the volume of the convex parts over the mesh volume (1.00 = exact).",
+        "`parts vol` is the volume of the convex parts over the mesh volume (1.00 = exact); "
+        "`vertices` over all parts; `H mm` their Hausdorff distance to the mesh. Seconds are wall "
+        "clock; `cold cpu s` is this process's CPU time (coacd runs on one thread).",
         "",
-        "| object | faces | parts | method | parts vol | poses | cold s | warm s |",
-        "|---|---:|---:|---|---:|---:|---:|---:|",
+        "| object | faces | parts | vertices | H mm | method | parts vol | poses | cold s | cold cpu s | warm s |",
+        "|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|",
     ]
     for r in rows:
         lines.append(
-            f"| {r['object']} | {r['faces']} | {r['parts']} | {r['method']} | {r['parts_volume']:.2f} "
-            f"| {r['poses']} | {r['cold']:.2f} | {r['warm']:.2f} |"
+            f"| {r['object']} | {r['faces']} | {r['parts']} | {r['vertices']} | {r['hausdorff']:.2f} | {r['method']} "
+            f"| {r['parts_volume']:.2f} | {r['poses']} | {r['cold']:.2f} | {r['cold_cpu']:.2f} | {r['warm']:.2f} |"
         )
     lines.append(
-        f"| **total** | {sum(r['faces'] for r in rows)} | {sum(r['parts'] for r in rows)} | | | "
-        f"{sum(r['poses'] for r in rows)} | {sum(r['cold'] for r in rows):.2f} | {sum(r['warm'] for r in rows):.2f} |"
+        f"| **total** | {sum(r['faces'] for r in rows)} | {sum(r['parts'] for r in rows)} "
+        f"| {sum(r['vertices'] for r in rows)} | | | | {sum(r['poses'] for r in rows)} "
+        f"| {sum(r['cold'] for r in rows):.2f} | {sum(r['cold_cpu'] for r in rows):.2f} | {sum(r['warm'] for r in rows):.2f} |"
     )
     lines += ["", "Command: `.venv/bin/python benchmarks/bench_objects.py`", ""]
     return "\n".join(lines)

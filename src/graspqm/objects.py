@@ -638,13 +638,6 @@ def convex_decomposition(
     params = convex_params(params)
     bound = float(params["max_hausdorff_mm"]) / 1000.0
     t0 = time.perf_counter()
-    hull = mesh.convex_hull
-    if mesh.is_watertight and mesh.volume >= params["hull_ratio"] * hull.volume:
-        if int(params["max_part_vertices"]) >= 4:
-            hull = trimesh.convex.convex_hull(simplify_hull(hull.vertices, int(params["max_part_vertices"])))
-        h = convex_hausdorff(mesh, [hull])
-        if h["hausdorff"] <= bound:
-            return ConvexResult([hull], "hull", params, None, False, time.perf_counter() - t0, h)
     key = convex_cache_key(mesh, params)
     cached = Path(cache_dir) / f"{key}.obj" if cache_dir is not None else None
     if cached is not None and cached.is_file() and cached.with_suffix(".json").is_file():
@@ -652,11 +645,26 @@ def convex_decomposition(
             parts = read_convex_parts(cached)
             record = read_json(cached.with_suffix(".json"))
             return ConvexResult(
-                parts, "coacd", params, key, True, time.perf_counter() - t0,
+                parts, record["method"], params, key, True, time.perf_counter() - t0,
                 record["hausdorff"], record["tries"], record["threshold"],
             )
         except (InputError, KeyError, TypeError, ValueError):
             LOG.warning("%s: unreadable cached decomposition; recomputing", cached)
+
+    def done(parts, method, h, tries, threshold) -> ConvexResult:
+        if cached is not None:
+            write_text(convex_parts_text(parts), cached)
+            write_json({"method": method, "hausdorff": h, "tries": tries, "threshold": threshold},
+                       cached.with_suffix(".json"))
+        return ConvexResult(parts, method, params, key, False, time.perf_counter() - t0, h, tries, threshold)
+
+    hull = mesh.convex_hull
+    if mesh.is_watertight and mesh.volume >= params["hull_ratio"] * hull.volume:
+        if int(params["max_part_vertices"]) >= 4:
+            hull = trimesh.convex.convex_hull(simplify_hull(hull.vertices, int(params["max_part_vertices"])))
+        h = convex_hausdorff(mesh, [hull])
+        if h["hausdorff"] <= bound:
+            return done([hull], "hull", h, [], None)
     tries: list[dict[str, Any]] = []
     best: tuple[list[trimesh.Trimesh], dict[str, float], float] | None = None
     threshold = float(params["threshold"])
@@ -681,10 +689,7 @@ def convex_decomposition(
         LOG.warning("coacd returned no usable parts; using the convex hull")
         best = ([hull], convex_hausdorff(mesh, [hull]), None)
     parts, h, threshold = best
-    if cached is not None:
-        write_text(convex_parts_text(parts), cached)
-        write_json({"hausdorff": h, "tries": tries, "threshold": threshold}, cached.with_suffix(".json"))
-    return ConvexResult(parts, "coacd", params, key, False, time.perf_counter() - t0, h, tries, threshold)
+    return done(parts, "coacd", h, tries, threshold)
 
 
 #: Each part is grown by this much (Minkowski sum with an octahedron) before the union:
