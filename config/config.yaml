@@ -71,7 +71,7 @@ object_prep:
     threshold: 0.03         # coacd concavity threshold of the first run (lower = more, finer parts)
     max_tries: 2            # coacd runs at most, the threshold halved each time while above the bound
     max_convex_hull: 128    # at most this many parts per object
-    max_part_vertices: 64   # at most this many vertices per part (each part's hull simplified)
+    max_part_vertices: 64   # at most this many vertices per coacd part (a convex object's hull is kept whole)
 
 candidates:                 # graspqm.candidates; mm where it says so
   n_accepted: 250           # accepted candidates per hand x object (hands may override)

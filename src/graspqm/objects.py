@@ -48,11 +48,12 @@ CONVEX_CACHE_VERSION = 2
 #: is treated as convex and not decomposed. ``max_hausdorff_mm``: the bound on the
 #: Hausdorff distance between the mesh and its parts (:func:`convex_hausdorff`); while
 #: a decomposition is above it, coacd runs again with ``threshold`` times
-#: ``refine_factor``, at most ``max_tries`` runs in all, and the closest is kept. The
-#: ``max_part_vertices``: each part's hull simplified to at most this many vertices
-#: (:func:`simplify_hull`; 0 = as coacd made it). The other keys are coacd's
-#: (``max_convex_hull``: at most that many parts, -1 = no bound; ``decimate`` +
-#: ``max_ch_vertex``: coacd's own vertex cap, which shrinks parts more for the same cap).
+#: ``refine_factor``, at most ``max_tries`` runs in all, and the closest is kept.
+#: ``max_part_vertices``: each of coacd's parts simplified to at most this many vertices
+#: (:func:`simplify_hull`; 0 = as coacd made it; a convex object's own hull is kept
+#: whole). The other keys are coacd's (``max_convex_hull``: at most that many parts,
+#: -1 = no bound; ``decimate`` + ``max_ch_vertex``: coacd's own vertex cap, which shrinks
+#: parts more for the same cap).
 DEFAULT_CONVEX: dict[str, Any] = {
     "hull_ratio": 0.99,
     "max_hausdorff_mm": 2.0,
@@ -619,8 +620,8 @@ def convex_decomposition(
 ) -> ConvexResult:
     """Convex parts of a mesh for pybullet, within a Hausdorff bound of it where coacd can.
 
-    The mesh's hull (simplified to ``max_part_vertices``) when the mesh is nearly
-    convex (``hull_ratio``) and the hull is within ``max_hausdorff_mm``; else coacd, run again with a finer ``threshold``
+    The mesh's hull (never simplified) when the mesh is nearly convex (``hull_ratio``)
+    and the hull is within ``max_hausdorff_mm``; else coacd, run again with a finer ``threshold``
     (times ``refine_factor``) while its parts are farther than ``max_hausdorff_mm``
     from the mesh, at most ``max_tries`` runs; the closest parts are kept (the caller
     warns when they are still above the bound).
@@ -660,8 +661,8 @@ def convex_decomposition(
 
     hull = mesh.convex_hull
     if mesh.is_watertight and mesh.volume >= params["hull_ratio"] * hull.volume:
-        if int(params["max_part_vertices"]) >= 4:
-            hull = trimesh.convex.convex_hull(simplify_hull(hull.vertices, int(params["max_part_vertices"])))
+        # not simplified: a simplified hull need not keep the facet the object rests on
+        # (the tiny study's lemon rolled off its pose before every grasp)
         h = convex_hausdorff(mesh, [hull])
         if h["hausdorff"] <= bound:
             return done([hull], "hull", h, [], None)
