@@ -185,11 +185,12 @@ def figure(df: pd.DataFrame, path: Path, bound: float) -> None:
         ax.set_xscale("log")
         ax.set_xlabel(label)
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].set_ylabel("pybullet step, CPU ms (object + plane + 3 pressing fingers)")
+    axes[0].set_ylabel("pybullet step, CPU ms")
     axes[0].legend(loc="upper left", fontsize=8)
     cb = fig.colorbar(sc, ax=axes, shrink=0.9)
-    cb.set_label(f"Hausdorff distance to the mesh, mm (o: <= {bound:g} mm, X: above; clipped at 10)")
-    fig.suptitle("Physics geometry: step cost against vertices and parts, by setting and object")
+    cb.set_label(f"Hausdorff distance, mm (X: above {bound:g})")
+    fig.suptitle("Step cost (object on a plane, 3 pressing fingers) against vertices and parts; "
+                 "every object x setting", fontsize=10)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
 

@@ -20,6 +20,7 @@ BENCHES = {
                    "--seeds", "1", "2", "3", "4", "5"],
     "metrics": [],
     "simulation": ["--candidates", "30", "--samples", "2"],
+    "convex": ["--jobs", "2"],
 }
 
 
