@@ -21,7 +21,7 @@ hands:
 object_prep:
   max_stable_poses: 2
   cache_dir: results/.cache/convex
-  convex: {threshold: 0.15, max_convex_hull: 8, preprocess_resolution: 20}
+  convex: {threshold: 0.15, max_convex_hull: 8, preprocess_resolution: 20, max_part_vertices: 0}   # parts whole: capped at 64, bottle_047's Barrett trials shifted (4 moved before the grasp) and Table I had too little data
 candidates:
   n_accepted: 16
   max_attempts: 1024
