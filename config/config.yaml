@@ -87,7 +87,7 @@ thresholds:
   upper: 99                 # percent
 
 simulation:                 # graspqm.simulation; docs/simulation.md explains the protocol
-  shards: 4                 # per hand x object; candidate k -> shard k mod 4
+  executions_per_shard: 4000  # target executions per shard (a cluster job of about 2 core-minutes): Barrett pairs 4 shards, SDH pairs 2
   protocol:
     lift_height: 0.15       # m, small/medium objects (paper)
     lift_height_large: 0.25 # m, large objects (paper)

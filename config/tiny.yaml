@@ -26,7 +26,7 @@ candidates:
   n_accepted: 16
   max_attempts: 1024
 simulation:
-  shards: 2
+  executions_per_shard: 64   # 16 candidates x 2 poses x variants x 2 draws: Barrett 2 shards, the jaw 1
   protocol: {hold_seconds: 1.0}
   perturbations:
     pose_noise: {samples: 2}

@@ -28,7 +28,9 @@ def test_default_config_dry_run_lists_jobs(tmp_path):
     assert counts["prepare_object"] == 9
     assert counts["check_hand"] == 2
     assert counts["sample_candidates"] == 11
-    assert counts["simulate_shard"] == 11 * 4
+    # shards of at most 4,000 executions: a Barrett pair has at most 400 x 4 poses x 2 variants x 4 draws
+    # = 12,800 (4 shards), an SDH pair 300 x 4 x 1 x 4 = 4,800 (2 shards)
+    assert counts["simulate_shard"] == 2 * 4 + 9 * 2
     assert counts["build_dataset"] == 3  # barrett, sdh, combined
     assert counts["init_mlflow"] == 1
 

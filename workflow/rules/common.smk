@@ -1,6 +1,7 @@
 # Input functions, helpers and wildcard constraints. Nothing here runs a job.
 import hashlib
 import json
+import math
 import re
 from pathlib import Path
 
@@ -98,9 +99,13 @@ def weight_variants(wildcards):
     return list(config["hands"][wildcards.hand]["objects"][wildcards.object])
 
 
-def candidate_params(wildcards):
+def candidates_of(hand):
     """The candidates section, with the hand's own overrides (hands.<hand>.candidates) on top."""
-    return canonical({**config["candidates"], **config["hands"][wildcards.hand]["candidates"]})
+    return canonical({**config["candidates"], **config["hands"][hand]["candidates"]})
+
+
+def candidate_params(wildcards):
+    return candidates_of(wildcards.hand)
 
 
 def metrics_of_hand(wildcards):
@@ -113,13 +118,28 @@ def pairs_of_dataset(dataset, pattern):
     return [pattern.format(hand=h, object=o) for h in DATASETS[dataset] for o in objects_of(h)]
 
 
-def n_shards():
-    return int(config["simulation"]["shards"])
+def executions_bound(hand, obj):
+    """Most executions a hand x object can have, known before any job runs: every accepted candidate
+    in every kept stable pose, weight variant and pose-noise draw."""
+    return (
+        candidates_of(hand)["n_accepted"]
+        * config["object_prep"]["max_stable_poses"]
+        * len(config["hands"][hand]["objects"][obj])
+        * config["simulation"]["perturbations"]["pose_noise"]["samples"]
+    )
+
+
+def n_shards(hand, obj):
+    """Shards of a hand x object: simulation.shards if set, else enough for simulation.executions_per_shard."""
+    sim = config["simulation"]
+    if sim["shards"] is not None:
+        return int(sim["shards"])
+    return max(1, math.ceil(executions_bound(hand, obj) / sim["executions_per_shard"]))
 
 
 def shards_of(wildcards):
     """Shard files of a hand x object: candidate k goes to shard k mod n, so no checkpoint is needed."""
-    n = n_shards()
+    n = n_shards(wildcards.hand, wildcards.object)
     return expand(
         "results/{hand}/{object}/executions/{shard}-of-{n}.parquet",
         hand=wildcards.hand,

@@ -174,11 +174,20 @@ properties:
     description: Physics executions (graspqm.simulation); docs/simulation.md explains every protocol key.
     additionalProperties: false
     properties:
-      shards:
+      executions_per_shard:
         type: integer
         minimum: 1
-        default: 4
-        description: Shards per hand x object; candidate k goes to shard k mod shards.
+        default: 4000
+        description: >
+          Target executions per simulation shard (a cluster job). A hand x object gets
+          ceil(n_accepted x max_stable_poses x weight variants x pose-noise samples / this) shards, an
+          upper bound on its executions known before any job runs; candidate k goes to shard k mod that.
+          4,000 is about 2 minutes of one core (docs/scaling.md), so a 1M-execution study makes about 250 shards.
+      shards:
+        type: [integer, "null"]
+        minimum: 1
+        default: null
+        description: Fixed shards per hand x object, overriding executions_per_shard (null = size by executions_per_shard).
       protocol:
         type: object
         default: {}
