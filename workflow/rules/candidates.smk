@@ -16,6 +16,10 @@ rule sample_candidates:
         seed=config["seed"],
     log:
         "logs/sample_candidates/{hand}/{object}.log",
+    threads: 1
+    resources:
+        mem_mb=RESOURCES["sample_candidates"]["mem_mb"],
+        runtime=RESOURCES["sample_candidates"]["runtime"],
     benchmark:
         "results/benchmarks/sample_candidates/{hand}/{object}.tsv"
     script:

@@ -50,6 +50,24 @@ FIGURES = {
 }
 
 
+# Cluster sizes of the heavy rules (threads 1 each: every library call is single-threaded), from
+# `benchmarks/suggest_resources.py` over the benchmark files (docs/scaling.md): memory 1.5 x the
+# largest measured RSS, rounded up to 256 MB; runtime (minutes) 3 x the longest job, at least 10.
+# A profile's set-resources overrides them for one cluster.
+RESOURCES = {
+    "prepare_object": {"mem_mb": 512, "runtime": 10},
+    "sample_candidates": {"mem_mb": 512, "runtime": 10},
+    "compute_metrics": {"mem_mb": 512, "runtime": 10},
+    "simulate_shard": {"mem_mb": 512},
+    "select_models": {"mem_mb": 768, "runtime": 10},
+    "render_grasps": {"mem_mb": 512, "runtime": 10},
+}
+# Wall seconds of one execution in the worst measured case, every execution running physics
+# (the slowest pair of benchmarks/results/simulation.md: 34,380 executions/h/core); a shard's
+# runtime is twice its executions at this rate plus 10 minutes for start-up and the queue's slack.
+SHARD_SECONDS_PER_EXECUTION = 0.105
+
+
 def _alternatives(names):
     return "|".join(re.escape(n) for n in names) or "^$"
 
@@ -147,6 +165,13 @@ def shards_of(wildcards):
         shard=range(n),
         n=n,
     )
+
+
+def shard_runtime(wildcards):
+    """Minutes a shard may run (its cluster job's time limit): see SHARD_SECONDS_PER_EXECUTION."""
+    n = int(wildcards.n)
+    per_shard = math.ceil(executions_bound(wildcards.hand, wildcards.object) / n)
+    return 10 + math.ceil(2 * per_shard * SHARD_SECONDS_PER_EXECUTION / 60)
 
 
 def hand_sidecar(wildcards):

@@ -1,6 +1,10 @@
 # Hands: read the URDF and its sidecar, check them, write the checked model summary.
 
 
+localrules:
+    check_hand,
+
+
 rule check_hand:
     input:
         sidecar=hand_sidecar,

@@ -1,6 +1,10 @@
 # Labels: per dataset (a set of hands), every non-excluded execution with its cluster's category.
 
 
+localrules:
+    build_dataset,
+
+
 rule build_dataset:
     input:
         executions=lambda wc: pairs_of_dataset(wc.dataset, "results/{hand}/{object}/executions.parquet"),

@@ -1,6 +1,11 @@
 # Metrics: the seven quality metrics per candidate, per-hand thresholds, normalised metrics.
 
 
+localrules:
+    fit_thresholds,
+    normalise_metrics,
+
+
 rule compute_metrics:
     input:
         candidates="results/{hand}/{object}/candidates.parquet",
@@ -13,6 +18,10 @@ rule compute_metrics:
         metrics=canonical(config["metrics"]),
     log:
         "logs/compute_metrics/{hand}/{object}.log",
+    threads: 1
+    resources:
+        mem_mb=RESOURCES["compute_metrics"]["mem_mb"],
+        runtime=RESOURCES["compute_metrics"]["runtime"],
     benchmark:
         "results/benchmarks/compute_metrics/{hand}/{object}.tsv"
     script:

@@ -1,6 +1,11 @@
 # Models: the paper's Tables I and II and the experiments beyond them, every run tracked in MLflow.
 
 
+localrules:
+    init_mlflow,
+    make_tables,
+
+
 rule init_mlflow:
     output:
         "results/mlflow/experiment.json",
@@ -32,6 +37,10 @@ rule select_models:
         test_size=config["models"]["test_size"],
     log:
         "logs/select_models/{dataset}/{scheme}/{features}.log",
+    threads: 1
+    resources:
+        mem_mb=RESOURCES["select_models"]["mem_mb"],
+        runtime=RESOURCES["select_models"]["runtime"],
     benchmark:
         "results/benchmarks/select_models/{dataset}/{scheme}/{features}.tsv"
     script:

@@ -13,6 +13,10 @@ rule prepare_object:
         prep=canonical(config["object_prep"]),
     log:
         "logs/prepare_object/{object}.log",
+    threads: 1
+    resources:
+        mem_mb=RESOURCES["prepare_object"]["mem_mb"],
+        runtime=RESOURCES["prepare_object"]["runtime"],
     benchmark:
         "results/benchmarks/prepare_object/{object}.tsv"
     script:

@@ -1,6 +1,10 @@
 # Report: figures, grasp renders, the run summary; `snakemake --report results/report.html` collects them.
 
 
+localrules:
+    plot_figures,
+
+
 rule plot_figures:
     input:
         datasets=expand("results/datasets/{hand}.parquet", hand=HANDS),
@@ -23,6 +27,8 @@ rule plot_figures:
         run_summary_md=report("results/tables/run_summary.md", caption="../report/run_summary.rst", category="Run"),
     log:
         "logs/plot_figures/plot_figures.log",
+    benchmark:
+        "results/benchmarks/plot_figures/plot_figures.tsv"
     script:
         "../scripts/plot_figures.py"
 
@@ -45,5 +51,11 @@ rule render_grasps:
         lift_height=config["simulation"]["protocol"]["lift_height"],
     log:
         "logs/render_grasps/{hand}.log",
+    benchmark:
+        "results/benchmarks/render_grasps/{hand}.tsv"
+    threads: 1
+    resources:
+        mem_mb=RESOURCES["render_grasps"]["mem_mb"],
+        runtime=RESOURCES["render_grasps"]["runtime"],
     script:
         "../scripts/render_grasps.py"

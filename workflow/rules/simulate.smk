@@ -1,6 +1,10 @@
 # Simulation: every candidate executed in pybullet under perturbations, in shards; shards gathered.
 
 
+localrules:
+    gather_executions,
+
+
 rule simulate_shard:
     input:
         candidates="results/{hand}/{object}/candidates.parquet",
@@ -17,6 +21,10 @@ rule simulate_shard:
         seed=config["seed"],
     log:
         "logs/simulate_shard/{hand}/{object}/{shard}-of-{n}.log",
+    threads: 1
+    resources:
+        mem_mb=RESOURCES["simulate_shard"]["mem_mb"],
+        runtime=shard_runtime,
     benchmark:
         "results/benchmarks/simulate_shard/{hand}/{object}/{shard}-of-{n}.tsv"
     script:
