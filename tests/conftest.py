@@ -71,3 +71,13 @@ def synthetic_dataset() -> pd.DataFrame:
 def tables_factory():
     """The :func:`synthetic_tables` factory, for tests that need their own sizes."""
     return synthetic_tables
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tmp_path_factory):
+    """The tiny study run once for real (tests/workflow, and tests/cluster's reference); tests read its outputs."""
+    from tests.workflow.conftest import snakemake
+
+    workdir = tmp_path_factory.mktemp("tiny")
+    proc = snakemake(workdir)
+    return workdir, proc

@@ -7,8 +7,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 REPO = Path(__file__).resolve().parents[2]
 SNAKEMAKE = str(Path(sys.executable).with_name("snakemake"))
 
@@ -25,11 +23,3 @@ def snakemake(workdir: Path, *args: str, configfile: str | None = "config/tiny.y
     if check and proc.returncode != 0:
         raise AssertionError(f"snakemake failed ({proc.returncode}):\n{proc.stdout[-4000:]}\n{proc.stderr[-6000:]}")
     return proc
-
-
-@pytest.fixture(scope="session")
-def tiny_run(tmp_path_factory):
-    """The tiny study run once for real; tests read its outputs."""
-    workdir = tmp_path_factory.mktemp("tiny")
-    proc = snakemake(workdir)
-    return workdir, proc

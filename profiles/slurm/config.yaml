@@ -1,4 +1,4 @@
-# Cluster runs: snakemake --workflow-profile workflow/profiles/slurm
+# Cluster runs: snakemake --workflow-profile profiles/slurm
 # Needs snakemake-executor-plugin-slurm (installed with the `workflow` extra).
 executor: slurm
 jobs: 200
