@@ -35,6 +35,22 @@ def test_default_config_dry_run_lists_jobs(tmp_path):
     assert counts["init_mlflow"] == 1
 
 
+def test_cluster_profile_sizes_every_heavy_job_and_groups_the_small_ones(tmp_path):
+    proc = snakemake(tmp_path, "-n", "--workflow-profile", str(REPO / "profiles/slurm"), "--executor", "dryrun")
+    text = proc.stdout + proc.stderr
+    heavy = {"prepare_object", "sample_candidates", "compute_metrics", "simulate_shard", "select_models",
+             "render_grasps"}
+    sizes = {}
+    for m in re.finditer(r"^\s*rule (\w+):\n(.*?)^\s*resources: ([^\n]*)$", text, re.M | re.S):
+        sizes.setdefault(m[1], set()).add(m[3])
+    assert heavy <= set(sizes), set(sizes)
+    for rule in heavy:  # each its own mem_mb and runtime, not the profile's fallback (mem_mb=1000, runtime=30)
+        for res in sizes[rule]:
+            assert "mem_mb=1000," not in res and not res.endswith("runtime=30"), (rule, res)
+    # candidates and metrics of the two pairs share one cluster job
+    assert len(re.findall(r"Group job pair", text)) == 1
+
+
 def test_tiny_run_builds_objects_and_hands(tiny_run):
     workdir, _ = tiny_run
     for obj in ("lemon_003", "bottle_047"):
