@@ -36,8 +36,10 @@ def test_default_config_dry_run_lists_jobs(tmp_path):
 
 
 def test_cluster_profile_sizes_every_heavy_job_and_groups_the_small_ones(tmp_path):
-    proc = snakemake(tmp_path, "-n", "--workflow-profile", str(REPO / "profiles/slurm"), "--executor", "dryrun")
+    proc = snakemake(tmp_path, "-n", "--workflow-profile", str(REPO / "profiles/slurm"), "--executor", "dryrun",
+                     env={"SBATCH_ACCOUNT": "acct_42", "SBATCH_PARTITION": "short"})
     text = proc.stdout + proc.stderr
+    assert "slurm_account=acct_42" in text and "slurm_partition=short" in text  # from the environment
     heavy = {"prepare_object", "sample_candidates", "compute_metrics", "simulate_shard", "select_models",
              "render_grasps"}
     sizes = {}
