@@ -30,8 +30,9 @@ def start(workdir: Path) -> subprocess.Popen:
 
 
 def interrupt_mid_simulation(workdir: Path, sig: int) -> tuple[str, list[Path]]:
-    """Start a run, send ``sig`` to its process group as soon as a simulation shard runs; (output, shards
-    that were running then). Every process of the group must be gone within 60 s."""
+    """Start a run, send ``sig`` to its process group as soon as a simulation shard is simulating (its log
+    has its first line: Snakemake creates the log file before it starts the job); (output, the shards that
+    were simulating then). Every process of the group must be gone within 60 s."""
     shard_logs = workdir / "logs/simulate_shard"
     for f in shard_logs.rglob("*.log") if shard_logs.exists() else []:
         f.unlink()
@@ -39,10 +40,10 @@ def interrupt_mid_simulation(workdir: Path, sig: int) -> tuple[str, list[Path]]:
     running = []
     deadline = time.monotonic() + 600
     while not running and time.monotonic() < deadline and proc.poll() is None:
-        running = sorted(shard_logs.rglob("*.log")) if shard_logs.exists() else []
-        time.sleep(0.2)
+        logs = sorted(shard_logs.rglob("*.log")) if shard_logs.exists() else []
+        running = [f for f in logs if "candidates" in f.read_text() and "done" not in f.read_text()]
+        time.sleep(0.1)
     assert running, f"no simulation shard started:\n{proc.communicate()[0][-3000:]}"
-    time.sleep(1.0)  # the shard is importing its libraries or simulating
     os.killpg(proc.pid, sig)
     out, _ = proc.communicate(timeout=120)
     for _ in range(120):  # nothing of the run keeps going: every process of its group has exited
