@@ -1,6 +1,7 @@
 # Input functions, helpers and wildcard constraints. Nothing here runs a job.
 import hashlib
 import json
+import math
 import re
 from pathlib import Path
 
@@ -47,6 +48,24 @@ FIGURES = {
     "table1": "results/figures/table1_vs_paper.png",
     "table2": "results/figures/table2_vs_paper.png",
 }
+
+
+# Cluster sizes of the heavy rules (threads 1 each: every library call is single-threaded), from
+# `benchmarks/suggest_resources.py` over the benchmark files (docs/scaling.md): memory 1.5 x the
+# largest measured RSS, rounded up to 256 MB; runtime (minutes) 3 x the longest job, at least 10.
+# A profile's set-resources overrides them for one cluster.
+RESOURCES = {
+    "prepare_object": {"mem_mb": 512, "runtime": 10},
+    "sample_candidates": {"mem_mb": 512, "runtime": 10},
+    "compute_metrics": {"mem_mb": 512, "runtime": 10},
+    "simulate_shard": {"mem_mb": 512},
+    "select_models": {"mem_mb": 768, "runtime": 10},
+    "render_grasps": {"mem_mb": 512, "runtime": 10},
+}
+# Wall seconds of one execution in the worst measured case, every execution running physics
+# (the slowest pair of benchmarks/results/simulation.md: 34,380 executions/h/core); a shard's
+# runtime is twice its executions at this rate plus 10 minutes for start-up and the queue's slack.
+SHARD_SECONDS_PER_EXECUTION = 0.105
 
 
 def _alternatives(names):
@@ -98,9 +117,13 @@ def weight_variants(wildcards):
     return list(config["hands"][wildcards.hand]["objects"][wildcards.object])
 
 
-def candidate_params(wildcards):
+def candidates_of(hand):
     """The candidates section, with the hand's own overrides (hands.<hand>.candidates) on top."""
-    return canonical({**config["candidates"], **config["hands"][wildcards.hand]["candidates"]})
+    return canonical({**config["candidates"], **config["hands"][hand]["candidates"]})
+
+
+def candidate_params(wildcards):
+    return candidates_of(wildcards.hand)
 
 
 def metrics_of_hand(wildcards):
@@ -113,13 +136,28 @@ def pairs_of_dataset(dataset, pattern):
     return [pattern.format(hand=h, object=o) for h in DATASETS[dataset] for o in objects_of(h)]
 
 
-def n_shards():
-    return int(config["simulation"]["shards"])
+def executions_bound(hand, obj):
+    """Most executions a hand x object can have, known before any job runs: every accepted candidate
+    in every kept stable pose, weight variant and pose-noise draw."""
+    return (
+        candidates_of(hand)["n_accepted"]
+        * config["object_prep"]["max_stable_poses"]
+        * len(config["hands"][hand]["objects"][obj])
+        * config["simulation"]["perturbations"]["pose_noise"]["samples"]
+    )
+
+
+def n_shards(hand, obj):
+    """Shards of a hand x object: simulation.shards if set, else enough for simulation.executions_per_shard."""
+    sim = config["simulation"]
+    if sim["shards"] is not None:
+        return int(sim["shards"])
+    return max(1, math.ceil(executions_bound(hand, obj) / sim["executions_per_shard"]))
 
 
 def shards_of(wildcards):
     """Shard files of a hand x object: candidate k goes to shard k mod n, so no checkpoint is needed."""
-    n = n_shards()
+    n = n_shards(wildcards.hand, wildcards.object)
     return expand(
         "results/{hand}/{object}/executions/{shard}-of-{n}.parquet",
         hand=wildcards.hand,
@@ -127,6 +165,13 @@ def shards_of(wildcards):
         shard=range(n),
         n=n,
     )
+
+
+def shard_runtime(wildcards):
+    """Minutes a shard may run (its cluster job's time limit): see SHARD_SECONDS_PER_EXECUTION."""
+    n = int(wildcards.n)
+    per_shard = math.ceil(executions_bound(wildcards.hand, wildcards.object) / n)
+    return 10 + math.ceil(2 * per_shard * SHARD_SECONDS_PER_EXECUTION / 60)
 
 
 def hand_sidecar(wildcards):

@@ -1,6 +1,10 @@
 # Report: figures, grasp renders, the run summary; `snakemake --report results/report.html` collects them.
 
 
+localrules:
+    plot_figures,
+
+
 rule plot_figures:
     input:
         datasets=expand("results/datasets/{hand}.parquet", hand=HANDS),
@@ -24,6 +28,8 @@ rule plot_figures:
         run_summary_html=report("results/tables/run_summary.html", caption="../report/run_summary.rst", category="Tables"),
     log:
         "logs/plot_figures/plot_figures.log",
+    benchmark:
+        "results/benchmarks/plot_figures/plot_figures.tsv"
     script:
         "../scripts/plot_figures.py"
 
@@ -46,6 +52,12 @@ rule render_grasps:
         lift_height=config["simulation"]["protocol"]["lift_height"],
     log:
         "logs/render_grasps/{hand}.log",
+    benchmark:
+        "results/benchmarks/render_grasps/{hand}.tsv"
+    threads: 1
+    resources:
+        mem_mb=RESOURCES["render_grasps"]["mem_mb"],
+        runtime=RESOURCES["render_grasps"]["runtime"],
     script:
         "../scripts/render_grasps.py"
 
