@@ -16,7 +16,7 @@ pytestmark = pytest.mark.cluster
 
 HERE = Path(__file__).resolve().parent
 BOOKKEEPING = {"check_hand", "fit_thresholds", "normalise_metrics", "gather_executions", "build_dataset",
-               "init_mlflow", "make_tables", "plot_figures"}
+               "init_mlflow", "make_tables", "plot_figures", "compute_realised_metrics", "compare_plan_and_execution"}
 HEAVY = {"prepare_object", "sample_candidates", "compute_metrics", "simulate_shard", "select_models",
          "render_grasps"}
 

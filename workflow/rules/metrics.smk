@@ -4,6 +4,7 @@
 localrules:
     fit_thresholds,
     normalise_metrics,
+    compute_realised_metrics,  # a few hundred grasps per pair: seconds
 
 
 rule compute_metrics:

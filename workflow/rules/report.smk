@@ -3,6 +3,7 @@
 
 localrules:
     plot_figures,
+    compare_plan_and_execution,
 
 
 rule plot_figures:
