@@ -1,9 +1,9 @@
 """Write the README's generated tables from a finished study's results/tables/*.md.
 
 Each block of README.md between ``<!-- BEGIN results/tables/NAME.md -->`` and
-``<!-- END results/tables/NAME.md -->`` is replaced by that file's table (its first
-line, the title, is dropped when it is not part of the table), followed by the commit
-and machine that made it. Nothing in those blocks is typed by hand.
+``<!-- END results/tables/NAME.md -->`` is replaced by that file's first table
+(``NAME.md#Heading`` takes the first table after the line ``## Heading``), followed
+by the commit and machine that made it. Nothing in those blocks is typed by hand.
 
     .venv/bin/python benchmarks/readme_tables.py [--readme README.md] [--results results]
 """
@@ -20,13 +20,19 @@ REPO = Path(__file__).resolve().parents[1]
 BLOCK = re.compile(r"(<!-- BEGIN (?P<path>[^ ]+) -->\n)(?P<body>.*?)(<!-- END (?P=path) -->)", re.S)
 
 
-def table_of(path: Path) -> str:
-    """The markdown table in ``path`` (its lines from the first ``|`` line on)."""
+def table_of(path: Path, heading: str | None = None) -> str:
+    """The first markdown table in ``path`` (after the line ``## heading`` when given)."""
     lines = path.read_text().splitlines()
-    start = next((i for i, ln in enumerate(lines) if ln.startswith("|")), None)
+    first = 0
+    if heading:
+        first = next((i for i, ln in enumerate(lines) if ln.strip() == f"## {heading}"), None)
+        if first is None:
+            raise SystemExit(f"{path}: no heading '## {heading}'")
+    start = next((i for i in range(first, len(lines)) if lines[i].startswith("|")), None)
     if start is None:
         raise SystemExit(f"{path}: no markdown table in it")
-    return "\n".join(ln for ln in lines[start:] if ln.startswith("|"))
+    end = next((i for i in range(start, len(lines)) if not lines[i].startswith("|")), len(lines))
+    return "\n".join(lines[start:end])
 
 
 def main(argv=None) -> int:
@@ -43,9 +49,9 @@ def main(argv=None) -> int:
     def fill(m: re.Match) -> str:
         nonlocal n
         n += 1
-        rel = m.group("path")
+        rel, _, heading = m.group("path").partition("#")
         src = args.results / Path(rel).relative_to("results")
-        return f"{m.group(1)}{table_of(src)}\n\n{stamp}\n{m.group(4)}"
+        return f"{m.group(1)}{table_of(src, heading.replace('_', ' ') or None)}\n\n{stamp}\n{m.group(4)}"
 
     out = BLOCK.sub(fill, text)
     args.readme.write_text(out)
