@@ -149,7 +149,11 @@ def test_report_builds_with_every_figure(tiny_run):
     for table in ("run_summary", "table1", "table2", "summary"):  # shown in the page, not only downloads
         assert f"results/tables/{table}.html" in html, table
         page = (workdir / f"results/tables/{table}.html").read_text()
-        assert "<table" in page and "</table>" in page
+        csv = workdir / f"results/tables/{table}.csv"
+        if table in ("run_summary", "table2") or len(pd.read_csv(csv)) > 0:
+            assert "<table" in page and "</table>" in page, table
+        else:  # a tiny study may have too little data for an experiment: the page says so
+            assert "(none)" in page and "<table" not in page, table
     for png in (workdir / "results/figures").glob("*.png"):
         a = np.asarray(Image.open(png).convert("L"), dtype=float)
         assert a.std() > 5, png  # not blank
