@@ -8,7 +8,7 @@ shapes made once from :meth:`graspqm.hands.HandModel.link_meshes`: a convex piec
 Queries only move shapes (``setTransform``); nothing is built per query.
 
 A BVH mesh tests surface triangles only, so a link wholly inside the object reports
-no collision (REFERENCE §8). :meth:`ObjectCollider.collides` therefore adds an inside
+no collision (docs/simulation.md, "The world"). :meth:`ObjectCollider.collides` therefore adds an inside
 test: a link that does not cross the surface is either wholly outside or wholly
 inside, and one of its vertices tells which (ray parity, ``trimesh.Trimesh.contains``).
 

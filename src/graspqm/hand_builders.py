@@ -307,9 +307,9 @@ def parallel_jaw() -> tuple[list[LinkSpec], list[JointSpec]]:
 
 
 BUILDERS = {
-    "barrett": (barrett, "Barrett BH8-280 from REFERENCE 4 / docs/hands.md."),
-    "sdh": (sdh, "Schunk SDH from REFERENCE 4 / docs/hands.md."),
-    "parallel_jaw": (parallel_jaw, "Franka-like parallel jaw from REFERENCE 4 / docs/hands.md."),
+    "barrett": (barrett, "Barrett BH8-280 from docs/hands.md."),
+    "sdh": (sdh, "Schunk SDH from docs/hands.md."),
+    "parallel_jaw": (parallel_jaw, "Franka-like parallel jaw from docs/hands.md."),
 }
 
 

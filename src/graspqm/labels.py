@@ -3,7 +3,7 @@
 An execution is Stable or Unstable (the binary scale) or Excluded (a protocol
 exception: it does not vote). A *cluster* is every non-excluded execution of one
 candidate grasp (one ``grasp_id``). The paper's 3-category scale labels every
-execution of a cluster by the cluster's outcomes (REFERENCE §6):
+execution of a cluster by the cluster's outcomes (docs/models.md):
 
 - all stable -> ``robust``; all unstable -> ``futile``; mixed -> ``fragile``
   (for every execution of the cluster, the stable ones included).

@@ -2,7 +2,7 @@
 
 Every function takes arrays over grasps, ``(g, ...)``, and works in numpy batches;
 the only per-grasp Python is the qhull call behind Q_C2 and epsilon. Definitions
-follow ``REFERENCE.md`` section 2; the conventions where the paper is silent are in
+follow ``docs/metrics.md``; the conventions where the paper is silent are in
 ``docs/metrics.md``.
 
 Names: ``p`` contact points, ``n`` unit inward normals, ``c`` centre of mass,

@@ -2,9 +2,9 @@
 
 For one object this module computes, in the object frame (the mesh origin, metres):
 volume, centre of mass ``com``, the characteristic length ``rho`` (largest distance
-from ``com`` to a vertex, REFERENCE §1), mass and inertia per weight variant, the
+from ``com`` to a vertex, docs/metrics.md), mass and inertia per weight variant, the
 stable resting poses on a table with their probabilities, and a convex decomposition
-for the physics engine (pybullet moves only convex shapes, REFERENCE §8).
+for the physics engine (pybullet moves only convex shapes, docs/simulation.md).
 
 The stage writes three files per object, read back by :func:`load_object`::
 

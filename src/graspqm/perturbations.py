@@ -1,6 +1,6 @@
 """The trial plan: which perturbed executions each candidate gets.
 
-Per candidate (REFERENCE §5): every stable pose of the object (gravity orientation;
+Per candidate (docs/simulation.md, "Perturbations"): every stable pose of the object (gravity orientation;
 the ones where the candidate is infeasible become excluded executions downstream),
 every weight variant of the hand x object pair, and ``samples`` pose-noise draws
 on the hand (translation and rotation in the palm frame), optionally with a spread

@@ -5,7 +5,7 @@ Every function takes the *results frame*: one row per experiment, as
 so the tables can be rebuilt from the gathered CSV/Parquet of the model-selection
 jobs without refitting anything.
 
-The paper's numbers (REFERENCE §7) are hard-coded below and appear in columns whose
+The paper's numbers (docs/models.md) are hard-coded below and appear in columns whose
 names start with ``paper_``. The paper does not say which classifier Table I used:
 we report, per metric and label scheme, the better of its two classifiers (kNN, tree)
 by CV accuracy on the training part (never by test accuracy).

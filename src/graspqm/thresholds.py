@@ -2,7 +2,7 @@
 
 Per hand, over every candidate of that hand: ``lower`` and ``upper`` are the 1st and
 99th percentiles of each raw metric (configurable; min/max allowed), and a metric is
-normalised as ``clip((x - lower) / (upper - lower), 0, 1)``. REFERENCE section 3;
+normalised as ``clip((x - lower) / (upper - lower), 0, 1)``. docs/metrics.md;
 the rule is ours (the paper's earlier study does not give its own).
 """
 

@@ -1,4 +1,4 @@
-"""Cluster labels (REFERENCE §6) on hand-made executions."""
+"""Cluster labels (docs/models.md) on hand-made executions."""
 
 from __future__ import annotations
 

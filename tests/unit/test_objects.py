@@ -399,7 +399,7 @@ def test_convex_parts_file_loads_in_pybullet_as_a_compound(tmp_path):
         info = p.getDynamicsInfo(body, -1, physicsClientId=client)
         assert info[0] == pytest.approx(0.3)
         np.testing.assert_allclose(info[2], v.principal_inertia, rtol=1e-6)
-        # the reported base position is the centre of mass (REFERENCE §8)
+        # the reported base position is the centre of mass (docs/simulation.md)
         np.testing.assert_allclose(p.getBasePositionAndOrientation(body, physicsClientId=client)[0], props.com, atol=1e-9)
         lo, hi = (np.array(x) for x in p.getAABB(body, physicsClientId=client))
         # the AABB holds the mesh, give or take pybullet's collision margin

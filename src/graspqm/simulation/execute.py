@@ -1,4 +1,4 @@
-"""One execution of a candidate grasp, following the paper's protocol (REFERENCE §5).
+"""One execution of a candidate grasp, following the paper's protocol (docs/simulation.md).
 
 Steps (``docs/simulation.md`` gives every threshold and why):
 

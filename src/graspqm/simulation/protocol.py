@@ -47,7 +47,7 @@ class Protocol:
     """
 
     time_step_hz: float = 240.0         # physics rate (1/s); pybullet's default 1/240 s step
-    solver_iterations: int = 50         # pybullet's default; < ~20 lets held objects slip (REFERENCE §8)
+    solver_iterations: int = 50         # pybullet's default; < ~20 lets held objects slip (docs/simulation.md, "The world")
     control_every: int = 4              # physics steps per controller/monitor update (60 Hz at 240 Hz)
     settle_seconds: float = 0.5         # object settling in each stable pose, once per shard
     rest_check_seconds: float = 0.05    # per trial, before the approach: the object must stay put

@@ -5,7 +5,7 @@ Built once per shard (:class:`World`); every trial starts from a saved state
 variant, and re-issues everything ``restoreState`` does not restore: gravity,
 mass and inertia (in ONE ``changeDynamics`` call: a lone ``mass=`` replaces the
 inertia by a box estimate), friction, the hand constraint's pivot and every motor
-target (REFERENCE §8).
+target (docs/simulation.md, "The world").
 
 Frames: the object body's base frame is the mesh (object) frame; its inertial frame
 sits at the centre of mass with the principal axes of the variants' inertia, and
@@ -288,7 +288,7 @@ class World:
 
         The bodies are moved apart and collision detection is run once, which drops every
         contact point beyond the breaking distance; the restore then puts the bodies back.
-        Without this a trial depends on the one before it (REFERENCE §8: bit-identical
+        Without this a trial depends on the one before it (docs/simulation.md, "Between trials": bit-identical
         repeats need every trial to start from the same solver state).
         """
         c = self.client
