@@ -52,7 +52,7 @@ def bench(hand_name: str, obj_name: str, n: int, seed: int, sidecar: Path | None
     w0, c0 = time.perf_counter(), time.process_time()
     df, summary = sample_candidates(hand, obj, n, seed, max_attempts=max_attempts)
     wall, cpu = time.perf_counter() - w0, time.process_time() - c0
-    counts = dict(zip(summary.reason, summary["count"]))
+    counts = dict(zip(summary.reason[summary.family == "all"], summary["count"][summary.family == "all"]))
     return {
         "hand": hand_name, "object": obj_name, "sidecar": str(sidecar or "default"),
         "accepted": len(df), "attempts": counts["attempts"], "cpu_s": cpu, "wall_s": wall,

@@ -83,7 +83,11 @@ candidates:                 # graspqm.candidates; mm where it says so
   surface_fraction: 0.5     # share of approach lines through surface samples (rest: sphere of directions)
   n_rolls: 12               # roll angles about the approach axis
   standoff_mm: 50           # pre-grasp distance back along the approach
-  backoff_max_mm: 20        # back off in [0, this] after first touch: power to fingertip grasps
+  backoff_min_mm: 2         # precision family: back off in [min, max] after the first touch (the palm stays clear)
+  backoff_max_mm: 20
+  # families: the share of attempts per grasp family comes from each hand's sidecar (families:), e.g.
+  # Barrett power 0.5 / precision 0.3 / antipodal 0.2; override per hand with
+  # hands.<hand>.candidates.families (docs/candidates.md, "Grasp families")
 
 metrics:
   mu: 0.5                   # friction coefficient of the linearised cones

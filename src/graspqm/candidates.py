@@ -30,8 +30,13 @@ import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation
 
-from .closing import TOUCH_TOL, make_strategy
+from .closing import GUARD, TOUCH_TOL, make_strategy
 from .collision import ObjectCollider, fibonacci_sphere, hand_geometry, kdop_sweep, penetration_depth
+from .errors import InputError
+from .families import FAMILIES, Draw, DrawContext, Opposition, opposition, palm_rotations, sample_surface
+from .families import draw as draw_attempts
+from .families import draw_families
+from .hands import check_families
 from .io import write_parquet
 from .kinematics import fk
 from .rng import stream
@@ -42,7 +47,7 @@ LOG = logging.getLogger("graspqm.candidates")
 #: Name of the pre-grasp aperture among the preshape draws (see HandModel.apertures).
 APERTURE = "aperture"
 REASONS = ("missed_object", "approach_collision", "too_few_contacts", "penetration", "self_collision",
-           "infeasible_in_every_pose")
+           "infeasible_in_every_pose", "family_not_met")
 
 #: Attempts drawn and processed together: the first chunk, and the smallest and largest
 #: later ones. Part of the sampling stream's layout, so changing them changes which
@@ -81,9 +86,29 @@ class SamplerParams:
         Roll angles about the approach axis, evenly spaced over a turn (0: continuous).
     standoff : float
         Pre-grasp distance back along the approach (m).
-    backoff_max : float
-        After the first touch the hand backs off uniformly in [0, backoff_max] (m):
-        0 gives power grasps (palm or inner links touching), more gives fingertip grasps.
+    backoff_min, backoff_max : float
+        Precision family: after the first touch the hand backs off uniformly in
+        [backoff_min, backoff_max] (m), so its fingertips, not its palm, make the grasp.
+    families : dict of str to float, optional
+        Share of attempts per grasp family (:data:`graspqm.families.FAMILIES`); None: the
+        hand's own (sidecar ``families``).
+    power_offset : float
+        Power lines pass the centre of mass at up to this fraction of rho, sideways.
+    power_roll_sigma_deg : float
+        Spread (deg) of the power roll about the one that puts the hand's opposition axis
+        across the object's narrowest width.
+    pair_mu : float
+        Friction coefficient of the antipodal pair test (the metrics' ``mu``).
+    pair_depth_tol : float
+        Antipodal: a touch this much (m) before the fingertip pads reach the pair still
+        counts; earlier, the attempt is rejected (``family_not_met``).
+    free_redraws : int
+        A line on which the open hand meets the table in every stable pose, or misses the
+        object, is drawn again (same family) up to this many times before it counts as an
+        attempt (0: never).
+    pair_approach_spread_deg : float
+        Antipodal approaches turn about the pair's axis up to this (deg) either side of the
+        most downward one.
     sphere_offset : float
         Sphere lines pass the centre of mass at up to this fraction of rho, sideways.
     touch_tol : float
@@ -106,7 +131,15 @@ class SamplerParams:
     surface_fraction: float = 0.5
     n_rolls: int = 12
     standoff: float = 0.05
+    backoff_min: float = 0.0
     backoff_max: float = 0.02
+    families: dict | None = None
+    power_offset: float = 0.1
+    power_roll_sigma_deg: float = 10.0
+    pair_mu: float = 0.5
+    pair_depth_tol: float = 0.01
+    pair_approach_spread_deg: float = 60.0
+    free_redraws: int = 8
     sphere_offset: float = 0.3
     touch_tol: float = TOUCH_TOL
     contact_tol: float = 1e-3
@@ -119,7 +152,8 @@ class SamplerParams:
     def from_config(cls, cfg: dict | None) -> "SamplerParams":
         """From the config's ``candidates`` section (degrees / millimetres where it says so)."""
         cfg = dict(cfg or {})
-        mm = {"standoff_mm": "standoff", "backoff_max_mm": "backoff_max", "touch_tol_mm": "touch_tol",
+        mm = {"standoff_mm": "standoff", "backoff_min_mm": "backoff_min", "backoff_max_mm": "backoff_max",
+              "pair_depth_tol_mm": "pair_depth_tol", "touch_tol_mm": "touch_tol",
               "contact_tol_mm": "contact_tol", "max_penetration_mm": "max_penetration",
               "table_clearance_mm": "table_clearance", "merge_radius_mm": "merge_radius"}
         kw = {}
@@ -129,8 +163,6 @@ class SamplerParams:
             elif k in cls.__dataclass_fields__:
                 kw[k] = v
             else:
-                from .errors import InputError
-
                 raise InputError(None, f"unknown key; expected one of {sorted(set(mm) | set(cls.__dataclass_fields__))}",
                                  f"candidates.{k}")
         return cls(**kw)
@@ -138,79 +170,6 @@ class SamplerParams:
 
 # ----------------------------------------------------------------------------------
 # sampling
-
-
-def sample_surface(mesh, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """Area-weighted surface samples: points (n, 3) and their faces (n,) int."""
-    area = np.asarray(mesh.area_faces, dtype=float)
-    faces = rng.choice(len(area), size=n, p=area / area.sum())
-    u, v = rng.random((2, n))
-    flip = u + v > 1.0
-    u[flip], v[flip] = 1.0 - u[flip], 1.0 - v[flip]
-    tri = mesh.triangles[faces]
-    pts = tri[:, 0] + u[:, None] * (tri[:, 1] - tri[:, 0]) + v[:, None] * (tri[:, 2] - tri[:, 0])
-    return pts, faces
-
-
-def palm_rotations(approach: np.ndarray, roll: np.ndarray, axis: np.ndarray) -> np.ndarray:
-    """Palm orientations whose approach ``axis`` (palm frame) points along ``approach``.
-
-    Parameters
-    ----------
-    approach : (g, 3) float, unit, object frame
-    roll : (g,) float, rad, about the approach direction
-    axis : (3,) float, unit, the hand's approach axis in the palm frame
-
-    Returns
-    -------
-    (g, 3, 3) float
-        Palm -> object rotations; ``R @ axis == approach``.
-    """
-    a = approach / np.linalg.norm(approach, axis=1, keepdims=True)
-    helper = np.where(np.abs(a[:, :1]) < 0.9, np.array([[1.0, 0, 0]]), np.array([[0, 1.0, 0]]))
-    x0 = helper - np.sum(helper * a, axis=1, keepdims=True) * a
-    x0 /= np.linalg.norm(x0, axis=1, keepdims=True)
-    y0 = np.cross(a, x0)
-    c, s = np.cos(roll)[:, None], np.sin(roll)[:, None]
-    x = c * x0 + s * y0
-    y = np.cross(a, x)
-    frame = np.stack((x, y, a), axis=2)  # columns x, y, z = approach
-    # B maps the palm's approach axis onto z, so R = frame @ B maps it onto the approach.
-    B = Rotation.align_vectors([[0.0, 0.0, 1.0]], [axis])[0].as_matrix()
-    return frame @ B
-
-
-@dataclass
-class _Draw:
-    """One chunk of sampled attempts (all arrays of length b)."""
-
-    source: np.ndarray  # (b,) "surface" / "sphere"
-    point: np.ndarray  # (b, 3) a point on the approach line, object frame
-    approach: np.ndarray  # (b, 3) unit
-    roll: np.ndarray  # (b,)
-    preshape: np.ndarray  # (b, n_pre) DOF values
-    backoff: np.ndarray  # (b,)
-
-
-def _draw(rng, mesh, com, rho, params: SamplerParams, pre_combos: np.ndarray, b: int) -> _Draw:
-    surface = rng.random(b) < params.surface_fraction
-    pts, faces = sample_surface(mesh, b, rng)
-    normals = np.asarray(mesh.face_normals, dtype=float)[faces]
-    dirs = Rotation.random(random_state=rng).apply(fibonacci_sphere(b))[rng.permutation(b)]
-    # sideways offset of a sphere line from the centre of mass: uniform in a disc
-    side = rng.normal(size=(b, 3))
-    side -= np.sum(side * dirs, axis=1, keepdims=True) * dirs
-    side /= np.maximum(np.linalg.norm(side, axis=1, keepdims=True), 1e-12)
-    side *= (params.sphere_offset * rho * np.sqrt(rng.random(b)))[:, None]
-    if params.n_rolls > 0:
-        roll = rng.integers(params.n_rolls, size=b) * (2.0 * np.pi / params.n_rolls)
-    else:
-        roll = rng.uniform(0.0, 2.0 * np.pi, b)
-    pre = pre_combos[rng.integers(len(pre_combos), size=b)]
-    backoff = rng.uniform(0.0, params.backoff_max, b)
-    point = np.where(surface[:, None], pts, com + side)
-    approach = np.where(surface[:, None], -normals, -dirs)  # the hand faces the surface / the object
-    return _Draw(np.where(surface, "surface", "sphere"), point, approach, roll, pre, backoff)
 
 
 # ----------------------------------------------------------------------------------
@@ -301,6 +260,13 @@ class CandidateSampler:
                               if finger_of[a] != finger_of[b]]
         self.pre_combos, self.preshapes_dropped = self._preshape_combos()
         self._z_front = self._palm_front()
+        self.shares = self._shares(params.families)
+        self.context = DrawContext(self.mesh, self.com, self.rho,
+                                   np.array([T[2, :3] for T in self.poses]).reshape(-1, 3), params,
+                                   self.pre_combos, self.axis, self._opposition(), params.pair_mu)
+        if self.shares.get("antipodal", 0) > 0 and not self.context.opposition.exists.any():
+            raise InputError(hand.sidecar_path, "no preshape puts two fingers opposite each other, so the "
+                             "antipodal family has nothing to align with the pair", "families.antipodal")
         # _vertices concatenates the links' hull vertices by size, so that the k-DOP windows
         # reduce each group of equal-sized links in one call: (link columns, start, links, size)
         sizes = [len(self.geometry[ln].outer) for ln in self.links]
@@ -312,12 +278,48 @@ class CandidateSampler:
             start += len(cols) * m
 
     # -- helpers ---------------------------------------------------------------------
-    def q_open(self, pre: np.ndarray) -> np.ndarray:
-        """(b, n_q) joint values: fingers open, preshape DOFs at ``pre`` (b, n_pre)."""
+    def _shares(self, asked: dict | None) -> dict[str, float]:
+        """The family shares: the config's ``candidates.families`` when given (checked against what the
+        hand can do), else the sidecar's."""
+        if asked is None:
+            return {f: fam.share for f, fam in self.hand.families.items()}
+        if not isinstance(asked, dict) or not asked:
+            raise InputError(None, f"expected a mapping of family -> share, families are {list(FAMILIES)}",
+                             "candidates.families")
+        check_families(self.hand, asked, None, "candidates.families")
+        shares = {str(f): float(v) for f, v in asked.items()}
+        if any(v < 0 for v in shares.values()) or sum(shares.values()) <= 0:
+            raise InputError(None, f"shares must be >= 0 and not all 0, got {asked}", "candidates.families")
+        return shares
+
+    def _opposition(self) -> Opposition:
+        """Each preshape combination's :class:`graspqm.families.Opposition` (fingertip links, open hand)."""
+        q0 = self.q_open(self.pre_combos)
+        frames = fk(self.hand, q0)
+        # a little closed: every close DOF 5 % of its travel on
+        pre = self.pre_combos.copy()
+        pre[:, -1] = np.minimum(pre[:, -1] + 0.05, 0.999)
+        moved = fk(self.hand, self.q_open(pre))
+        tips = [spec.links[-1] for spec in self.hand.fingers.values() if spec.links and spec.links[-1] in self.geometry]
+        axes, gaps, pads = [], [], []
+        for r in range(len(self.pre_combos)):
+            V = [self.geometry[ln].vertices @ frames[ln][r, :3, :3].T + frames[ln][r, :3, 3] for ln in tips]
+            M = [self.geometry[ln].vertices @ moved[ln][r, :3, :3].T + moved[ln][r, :3, 3] for ln in tips]
+            a, g, d = opposition(V, M, self.axis)
+            axes.append(a)
+            gaps.append(g)
+            pads.append(d)
+        return Opposition(np.array(axes).reshape(-1, 3), np.array(gaps), np.array(pads))
+
+    def q_open(self, pre: np.ndarray, power: np.ndarray | None = None) -> np.ndarray:
+        """(b, n_q) joint values: fingers open, preshape DOFs at ``pre`` (b, n_pre); rows where
+        ``power`` (b,) bool open the hand the power family's way (:meth:`HandModel.family_open_dofs`)."""
         pre = np.atleast_2d(np.asarray(pre, dtype=float))
         if pre.shape[1] == len(self.pre_dofs) - 1:  # no aperture given: fully open
             pre = np.column_stack([pre, np.zeros(len(pre))])
         a = np.repeat(self.a_open[None], len(pre), axis=0)
+        if power is not None and np.any(power):
+            a[np.asarray(power, dtype=bool)] = self.hand.family_open_dofs("power")
         for j, dn in enumerate(self.pre_dofs):
             if dn == APERTURE:
                 k = self._close_k
@@ -336,8 +338,6 @@ class CandidateSampler:
         combos = np.stack(np.meshgrid(*grids, indexing="ij"), axis=-1).reshape(-1, len(grids))
         crossed = self.self_collision(fk(self.hand, self.q_open(combos)))
         if crossed.all():
-            from .errors import InputError
-
             raise InputError(self.hand.sidecar_path, "every combination of the preshapes and apertures crosses "
                              "two fingers in the open hand", "preshapes")
         if crossed.any():
@@ -457,8 +457,6 @@ class CandidateSampler:
         (enter, leave) outside which it cannot touch (:meth:`_kdop_windows`); the search
         starts where the first enters, and a link is only measured inside its window.
         """
-        from .closing import GUARD
-
         tol = self.params.touch_tol
         Rt = R.T
         base = -Rt @ x0
@@ -513,8 +511,38 @@ class CandidateSampler:
         return None
 
     # -- one chunk -------------------------------------------------------------------
-    def run_chunk(self, draw: _Draw):
+    def _prepare(self, draw: Draw) -> dict:
+        """The cheap, vectorised part of an attempt: palm orientations, open joints, approach line,
+        k-DOP windows and, with ``require_feasible``, the exact pre-approach feasibility cap."""
+        nopair = ~np.isfinite(draw.point).all(axis=1)  # an antipodal draw that found no pair
+        draw.point[nopair] = self.com
+        R = palm_rotations(draw.approach, draw.roll, self.axis)
+        q_open = self.q_open(draw.preshape, draw.family == "power")
+        frames = fk(self.hand, q_open)
+        x0, s0, travel, V = self._lines(draw, R, frames)
+        # antipodal: the palm stops where the fingertip pads reach the pair's midpoint
+        stop = s0 - draw.pad
+        paired = np.isfinite(stop)
+        # No link can touch the object outside the travel window where its k-DOP meets the
+        # object's: the approach starts at the first, and a line with none misses the object.
+        enter, leave = self._kdop_windows(self._vertices(frames, outer=True), R, x0, draw.approach)
+        first = enter.min(axis=1)
+        missed = ~(first <= travel) & ~paired | nopair
+        # Exact pre-approach feasibility: the lines on which no grasp position can let the open
+        # hand clear the table in any stable pose need no approach; the others stop their approach
+        # once past the last position that could.
+        cap = (self._feasible_cap(V, R, x0, draw, s0, first) if self.params.require_feasible
+               else np.full(len(R), np.inf))
+        return dict(R=R, q_open=q_open, frames=frames, x0=x0, s0=s0, travel=travel, stop=stop, paired=paired,
+                    enter=enter, leave=leave, missed=missed, cap=cap)
+
+    def run_chunk(self, draw: Draw, rng: np.random.Generator | None = None):
         """Plan a chunk of attempts.
+
+        With ``rng``, a line along which the open hand meets the table in every stable pose (or
+        misses the object) is drawn again for the same family, up to ``free_redraws`` times: the
+        attempts are drawn from the lines the table leaves free. The redraws are counted
+        (:attr:`redrawn`), not counted as attempts.
 
         Returns
         -------
@@ -526,40 +554,47 @@ class CandidateSampler:
         p = self.params
         nb = len(draw.roll)
         outcome = np.full(nb, "accepted", dtype=object)
-        R = palm_rotations(draw.approach, draw.roll, self.axis)
-        q_open = self.q_open(draw.preshape)
-        frames = fk(self.hand, q_open)
-        x0, s0, travel, V = self._lines(draw, R, frames)
-        # No link can touch the object outside the travel window where its k-DOP meets the
-        # object's: the approach starts at the first, and a line with none misses the object.
-        enter, leave = self._kdop_windows(self._vertices(frames, outer=True), R, x0, draw.approach)
-        first = enter.min(axis=1)
-        missed = ~(first <= travel)
+        g = self._prepare(draw)
+        self.redrawn = 0
+        for _ in range(p.free_redraws if rng is not None else 0):
+            bad = np.flatnonzero(g["missed"] | (g["cap"] < 0))
+            if not bad.size:
+                break
+            new = draw_families(rng, self.context, draw.family[bad])
+            gn = self._prepare(new)
+            self.redrawn += bad.size
+            for f in draw.__dataclass_fields__:
+                getattr(draw, f)[bad] = getattr(new, f)
+            for k, v in g.items():
+                if isinstance(v, dict):
+                    for ln in v:
+                        v[ln][bad] = gn[k][ln]
+                else:
+                    v[bad] = gn[k]
+        R, q_open, frames, x0, s0, travel = (g[k] for k in ("R", "q_open", "frames", "x0", "s0", "travel"))
+        stop, paired, enter, leave, missed, cap = (g[k] for k in ("stop", "paired", "enter", "leave", "missed", "cap"))
         outcome[missed] = "missed_object"
-
-        if p.require_feasible:
-            # Exact pre-approach feasibility: the lines on which no grasp position can let the
-            # open hand clear the table in any stable pose need no approach; the others stop
-            # their approach once past the last position that could.
-            cap = self._feasible_cap(V, R, x0, draw, s0, first)
-            outcome[(cap < 0) & ~missed] = "infeasible_in_every_pose"
-        else:
-            cap = np.full(nb, np.inf)
+        outcome[(cap < 0) & ~missed] = "infeasible_in_every_pose"
         hit = np.full(nb, np.nan)
         for b in np.flatnonzero((cap >= 0) & ~missed):
-            t = self._approach(R[b], x0[b], travel[b], frames, b, beyond=cap[b], window=(enter[b], leave[b]))
-            if t == np.inf:
+            beyond = min(cap[b], stop[b]) if paired[b] else cap[b]
+            t = self._approach(R[b], x0[b], travel[b], frames, b, beyond=beyond, window=(enter[b], leave[b]))
+            if paired[b] and (t is None or t == np.inf) and stop[b] <= cap[b]:
+                hit[b] = stop[b]  # clear all the way to the pair: the pads are on it
+            elif t == np.inf:
                 outcome[b] = "infeasible_in_every_pose"  # no touch before the last feasible grasp position
             elif t is None:
                 outcome[b] = "missed_object"
             elif t <= 0.0:
                 outcome[b] = "approach_collision"
+            elif paired[b] and t < stop[b] - p.pair_depth_tol:
+                outcome[b] = "family_not_met"  # blocked before the fingertips reach the pair
             else:
-                hit[b] = t
+                hit[b] = min(t, stop[b]) if paired[b] else t
         idx = np.flatnonzero(np.isfinite(hit))
         if idx.size == 0:
             return [], outcome
-        t_grasp = np.maximum(hit[idx] - draw.backoff[idx], 0.0)
+        t_grasp = np.where(paired[idx], hit[idx], np.maximum(hit[idx] - draw.backoff[idx], 0.0))
         x_grasp = x0[idx] + t_grasp[:, None] * draw.approach[idx]
         T_op = _pose(R[idx], x_grasp)  # palm -> object at the grasp
         if p.require_feasible:
@@ -595,6 +630,10 @@ class CandidateSampler:
             crossed_final[ok] = self.self_collision({ln: F[ok] for ln, F in res.frames.items()})
         outcome[idx[crossed_final]] = "self_collision"
         ok &= ~crossed_final
+        # a power grasp is one the palm takes part in; without the palm's contact it is not one
+        nopalm = ok & (draw.family[idx] == "power") & np.array([self.hand.palm_link not in c[2] for c in contacts])
+        outcome[idx[nopalm]] = "family_not_met"
+        ok &= ~nopalm
         fo = {ln: frames[ln][idx] for ln in self.links}
         feasible = self.feasibility(T_op, fo, res.frames)
         if p.require_feasible:  # the paper's step 3: only a candidate the robot could try is selected
@@ -615,7 +654,7 @@ class CandidateSampler:
             for j, dn in enumerate(self.pre_dofs):
                 row[f"pre_{dn}"] = float(draw.preshape[b, j])
             row.update({
-                "roll": float(draw.roll[b]), "source": str(draw.source[b]),
+                "family": str(draw.family[b]), "roll": float(draw.roll[b]), "source": str(draw.source[b]),
                 "n_contacts": int(len(lks)),
                 "contact_points": pts.ravel().tolist(), "contact_normals": nrm.ravel().tolist(),
                 "contact_links": list(lks),
@@ -862,7 +901,8 @@ def sample_candidates(hand, obj, n_accepted: int = 100, seed: int = 0, params: S
     candidates : pandas.DataFrame
         One row per accepted candidate (columns in ``docs/candidates.md``).
     summary : pandas.DataFrame
-        ``reason, count``: ``attempts``, ``accepted`` and each of :data:`REASONS`.
+        ``family, reason, count``: ``attempts``, ``accepted`` and each of :data:`REASONS`, for
+        family ``all`` and for each family drawn.
     """
     log = log or LOG
     fields = dict(vars(params)) if params is not None else {}
@@ -873,13 +913,15 @@ def sample_candidates(hand, obj, n_accepted: int = 100, seed: int = 0, params: S
     sampler = CandidateSampler(hand, obj, params)
     rng = stream(seed, "candidates", hand.name, obj.name)
     rows: list[dict] = []
-    reasons = dict.fromkeys(REASONS, 0)
-    attempts = 0
+    names = ["all", *(f for f in FAMILIES if sampler.shares.get(f, 0) > 0)]
+    counts = {f: dict.fromkeys(("attempts", "accepted", *REASONS), 0) for f in names}
+    attempts = redrawn = 0
     t0 = time.perf_counter()
     while len(rows) < params.n_accepted and attempts < max_attempts:
         b = min(_chunk_size(params.n_accepted - len(rows), len(rows), attempts), max_attempts - attempts)
-        draw = _draw(rng, sampler.mesh, sampler.com, sampler.rho, params, sampler.pre_combos, b)
-        new, outcome = sampler.run_chunk(draw)
+        draw = draw_attempts(rng, sampler.context, sampler.shares, b)
+        new, outcome = sampler.run_chunk(draw, rng)
+        redrawn += sampler.redrawn
         need = params.n_accepted - len(rows)
         if len(new) > need:
             # Count the attempts up to the last accepted one only, so the summary
@@ -887,24 +929,37 @@ def sample_candidates(hand, obj, n_accepted: int = 100, seed: int = 0, params: S
             last = np.flatnonzero(outcome == "accepted")[need - 1]
             new, outcome = new[:need], outcome[:last + 1]
         rows.extend(new)
-        for k in REASONS:
-            reasons[k] += int(np.count_nonzero(outcome == k))
+        fam = draw.family[:len(outcome)]
+        for f in names:
+            sel = outcome if f == "all" else outcome[fam == f]
+            counts[f]["attempts"] += len(sel)
+            for k in ("accepted", *REASONS):
+                counts[f][k] += int(np.count_nonzero(sel == k))
         attempts += len(outcome)
         log.info("%s x %s: %d attempts, %d accepted (%.1f s)", hand.name, obj.name, attempts, len(rows),
                  time.perf_counter() - t0)
     if len(rows) < params.n_accepted:
         log.warning("%s x %s: only %d of %d candidates accepted after %d attempts", hand.name, obj.name,
                     len(rows), params.n_accepted, attempts)
+    for f in names[1:]:
+        c = counts[f]
+        log.info("%s x %s: family %s accepted %d of %d attempts (%.1f %%)", hand.name, obj.name, f, c["accepted"],
+                 c["attempts"], 100.0 * c["accepted"] / max(c["attempts"], 1))
+        if c["attempts"] and not c["accepted"]:
+            log.warning("%s x %s: the %s family found no candidate in %d attempts (rejections %s)", hand.name,
+                        obj.name, f, c["attempts"], {r: c[r] for r in REASONS if c[r]})
     df = _table(rows, hand, obj, sampler.pre_dofs)
-    summary = pd.DataFrame({"reason": ["attempts", "accepted", *REASONS],
-                            "count": [attempts, len(rows), *(reasons[r] for r in REASONS)]})
-    log.info("%s x %s: rejections %s", hand.name, obj.name, {r: reasons[r] for r in REASONS})
+    keys = ["attempts", "accepted", *REASONS]
+    summary = pd.DataFrame({"family": [*np.repeat(names, len(keys)), "all"],
+                            "reason": keys * len(names) + ["lines_redrawn"],
+                            "count": np.array([counts[f][k] for f in names for k in keys] + [redrawn], dtype=np.int64)})
+    log.info("%s x %s: rejections %s", hand.name, obj.name, {r: counts["all"][r] for r in REASONS})
     return df, summary
 
 
 _COLUMNS = ["grasp_id", "candidate", "hand", "object", "px", "py", "pz", "qx", "qy", "qz", "qw", "standoff",
             "q_open", "q_final"]
-_TAIL = ["roll", "source", "n_contacts", "contact_points", "contact_normals", "contact_links", "feasible",
+_TAIL = ["family", "roll", "source", "n_contacts", "contact_points", "contact_normals", "contact_links", "feasible",
          "n_feasible"]
 
 

@@ -27,6 +27,7 @@ from scipy.spatial.transform import Rotation
 
 from .closing_rule import make_rule
 from .errors import InputError
+from .families import FAMILIES
 from .io import read_yaml, write_json
 
 log = logging.getLogger(__name__)
@@ -278,6 +279,17 @@ class Finger:
 
 
 @dataclass(frozen=True)
+class GraspFamily:
+    """A grasp family the hand does (sidecar ``families``; docs/candidates.md, "Grasp families"):
+    its default share of the planner's attempts and, for ``power``, the close DOFs' values (rad or m)
+    the hand opens to before the approach, where they differ from their ``open_deg``."""
+
+    name: str
+    share: float
+    open: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
 class Closing:
     """Closing strategy and its kinematic step (rad for revolute DOFs, m for prismatic)."""
 
@@ -303,11 +315,13 @@ class HandModel:
     contact_links : tuple of str
     preshapes : dict[str, (k,) float], preshape DOF name -> grid of values (rad or m)
     grip : dict, the real hand's specification (as written in the sidecar)
+    families : dict[str, GraspFamily], the grasp families the hand does (default: precision only)
     """
 
     def __init__(self, *, name, sidecar_path, urdf, palm_link, approach_axis, closing, dofs, fingers,
-                 contact_links, preshapes, grip, raw_sidecar=None, apertures=(0.0,)):
+                 contact_links, preshapes, grip, raw_sidecar=None, apertures=(0.0,), families=None):
         self.name = name
+        self.families = dict(families) if families else {"precision": GraspFamily("precision", 1.0)}
         #: Pre-grasp apertures (sidecar ``preshapes.aperture``): fractions of each close DOF's
         #: travel, from its open value toward its closing limit, already closed at the pre-grasp.
         self.apertures = np.asarray(apertures, dtype=float)
@@ -438,6 +452,15 @@ class HandModel:
                 a[k] = d.open if d.open is not None else lim[k, 0 if d.close_direction > 0 else 1]
                 end = lim[k, 1] if d.close_direction > 0 else lim[k, 0]
                 a[k] += aperture * (end - a[k])
+        return a
+
+    def family_open_dofs(self, family: str) -> np.ndarray:
+        """(n_a,) float: :meth:`open_dofs` with the family's own opening (sidecar
+        ``families.<family>.open_deg``) where it gives one."""
+        a = self.open_dofs()
+        fam = self.families.get(family)
+        for dn, v in (fam.open if fam else {}).items():
+            a[self.dof_index(dn)] = v
         return a
 
     # links ---------------------------------------------------------------
@@ -634,6 +657,8 @@ def load_hand(sidecar_path: str | os.PathLike) -> HandModel:
             raise InputError(sp, f"DOF {stem} is in {dof_unit}", key)
         preshapes[stem] = np.array([_num(v, sp, key) for v in vals]) * _UNITS[unit]
 
+    families = _parse_families(raw.get("families"), sp, names, jtypes)
+
     axis = raw.get("approach_axis", [0, 0, 1])
     if not isinstance(axis, list) or len(axis) != 3:
         raise InputError(sp, f"expected [x, y, z], got {axis!r}", "approach_axis")
@@ -648,13 +673,79 @@ def load_hand(sidecar_path: str | os.PathLike) -> HandModel:
         palm_link=str(raw["palm_link"]), approach_axis=axis / np.linalg.norm(axis), closing=closing,
         dofs=dofs, fingers=fingers,
         contact_links=_names(raw.get("contact_links", [raw["palm_link"]]), sp, "contact_links"),
-        preshapes=preshapes, grip=grip, raw_sidecar=raw, apertures=apertures,
+        preshapes=preshapes, grip=grip, raw_sidecar=raw, apertures=apertures, families=families,
     )
     check_hand(model)
     return model
 
 
+def _parse_families(raw, sp: Path, dofs: dict, jtypes: dict) -> dict | None:
+    """The sidecar's ``families``: ``{family: {share: s, open_deg: {close DOF: deg}}}`` (``open_mm`` for a
+    prismatic DOF); None when absent (precision only)."""
+    if raw is None:
+        return None
+    if not isinstance(raw, dict) or not raw:
+        raise InputError(sp, f"expected a mapping of family -> {{share: ...}}, families are {list(FAMILIES)}",
+                         "families")
+    out = {}
+    for name, spec in raw.items():
+        key = f"families.{name}"
+        if name not in FAMILIES:
+            raise InputError(sp, f"unknown grasp family; expected one of {list(FAMILIES)}", key)
+        spec = {"share": spec} if isinstance(spec, (int, float)) and not isinstance(spec, bool) else spec
+        if not isinstance(spec, dict):
+            raise InputError(sp, "expected {share: number, open_deg: {...}}", key)
+        unknown = set(spec) - {"share", "open_deg", "open_mm"}
+        if unknown:
+            raise InputError(sp, f"unknown keys {sorted(unknown)}; expected share, open_deg, open_mm", key)
+        share = _num(spec.get("share", 1.0), sp, f"{key}.share")
+        if share < 0:
+            raise InputError(sp, f"share must be >= 0, got {share}", f"{key}.share")
+        opened = {}
+        for unit in ("deg", "mm"):
+            for dn, v in (spec.get(f"open_{unit}") or {}).items():
+                k = f"{key}.open_{unit}.{dn}"
+                if dn not in dofs or dofs[dn].role != "close":
+                    raise InputError(sp, f"not a close DOF; close DOFs are "
+                                     f"{[d for d in dofs if dofs[d].role == 'close']}", k)
+                want = "mm" if jtypes.get(next(iter(dofs[dn].joints))) == "prismatic" else "deg"
+                if unit != want:
+                    raise InputError(sp, f"DOF {dn} is in {want}", k)
+                opened[str(dn)] = _num(v, sp, k) * _UNITS[unit]
+        if opened and name != "power":
+            raise InputError(sp, "only the power family opens the hand its own way", key)
+        out[str(name)] = GraspFamily(str(name), share, opened)
+    if sum(f.share for f in out.values()) <= 0:
+        raise InputError(sp, "the shares add up to 0: no attempt would be drawn", "families")
+    return out
+
+
 # --------------------------------------------------------------------------- checks
+
+
+def check_families(model: "HandModel", shares, source, key: str) -> None:
+    """Refuse a grasp family the hand cannot do, naming ``source`` and ``key`` (the sidecar's
+    ``families`` or the config's ``candidates.families``): ``power`` needs the palm among the contact
+    links (its grasp is defined by the palm's contact), ``antipodal`` two fingers to oppose."""
+    for name, share in shares.items():
+        share = share.share if isinstance(share, GraspFamily) else share
+        if name not in FAMILIES:
+            raise InputError(source, f"unknown grasp family; expected one of {list(FAMILIES)}", f"{key}.{name}")
+        if not share:
+            continue
+        if name == "power" and model.palm_link not in model.contact_links:
+            raise InputError(source, f"a power grasp needs the palm in contact, but {model.palm_link!r} is not "
+                             f"in the contact_links of {model.sidecar_path.name}", f"{key}.{name}")
+        fam = model.families.get(name)
+        lim = model.dof_limits
+        for dn, v in (fam.open if fam else {}).items():
+            k = model.dof_index(dn)
+            if not lim[k, 0] - _TOL <= v <= lim[k, 1] + _TOL:
+                raise InputError(model.sidecar_path, f"{v:g} is outside the DOF's range [{lim[k, 0]:g}, "
+                                 f"{lim[k, 1]:g}] (rad or m)", f"families.{name}.open_deg.{dn}")
+        if name == "antipodal" and len(model.fingers) < 2:
+            raise InputError(source, f"an antipodal grasp needs two opposed fingers; {model.sidecar_path.name} "
+                             f"has {len(model.fingers)}", f"{key}.{name}")
 
 
 def _ancestors(urdf: Urdf, link: str) -> list[Joint]:
@@ -765,6 +856,7 @@ def check_hand(model: HandModel) -> None:
         if grid.min() < lim[k, 0] - _TOL or grid.max() > lim[k, 1] + _TOL:
             raise InputError(sp, f"values outside the DOF's range {np.degrees(lim[k]).round(3).tolist()} deg/m",
                              f"preshapes.{dn}")
+    check_families(model, model.families, sp, "families")
     make_rule(model)  # the closing strategy's own requirements on the fingers' joints
 
 
@@ -903,6 +995,7 @@ def hand_summary(model: HandModel) -> dict:
         "total_mass": model.total_mass,
         "preshapes": {dn: grid.tolist() for dn, grid in model.preshapes.items()},
         "apertures": model.apertures.tolist(),
+        "families": {f.name: {"share": f.share, "open": f.open} for f in model.families.values()},
         "grip": model.grip,
     }
 

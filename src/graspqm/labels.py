@@ -26,7 +26,8 @@ from .metrics import SEVEN
 #: Normalised feature columns of the paper's seven metrics.
 SEVEN_NORM: tuple[str, ...] = tuple(f"{m}_norm" for m in SEVEN)
 #: Extra features offered beyond the paper (never inside the seven).
-EXTRAS: tuple[str, ...] = ("epsilon_norm", "force_closure", "n_contacts")
+EXTRAS: tuple[str, ...] = ("epsilon_norm", "force_closure", "n_contacts", "family_power", "family_precision",
+                          "family_antipodal")
 
 OUTCOMES = ("stable", "unstable", "excluded")
 BINARY = ("stable", "unstable")
@@ -149,7 +150,7 @@ def build_dataset(
         Executions tables (one per hand x object, any number of hands).
     metrics_list : sequence of DataFrame
         Normalised metrics tables with ``grasp_id``, the ``Q_*_norm`` columns and
-        the extras ``epsilon_norm, force_closure, n_contacts``.
+        the extras ``epsilon_norm, force_closure, n_contacts`` and ``family_*``.
     sources : sequence of str, optional
         Names (paths) of the executions tables, for error messages.
 
@@ -187,10 +188,12 @@ def build_dataset(
         raise InputError(
             "metrics", f"{len(ids)} executed grasp(s) have no metrics, e.g. {ids[:5].tolist()}", key="grasp_id"
         )
-    dataset = labelled.merge(metrics[["grasp_id", *features]], on="grasp_id", how="left", validate="many_to_one")
-    dataset["force_closure"] = dataset["force_closure"].astype(np.float64)
-    dataset["n_contacts"] = dataset["n_contacts"].astype(np.float64)
-    cols = [*ID_COLUMNS, *features, "binary", "category"]
+    family = ["family"] if "family" in metrics else []  # the grasp family's name, for the report
+    dataset = labelled.merge(metrics[["grasp_id", *family, *features]], on="grasp_id", how="left",
+                             validate="many_to_one")
+    for c in ("force_closure", "n_contacts", *(f for f in EXTRAS if f.startswith("family_"))):
+        dataset[c] = dataset[c].astype(np.float64)
+    cols = [*ID_COLUMNS, *family, *features, "binary", "category"]
     dataset = dataset[cols]
     return dataset, label_summary(executions, labelled)
 

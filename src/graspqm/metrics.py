@@ -20,6 +20,7 @@ import pandas as pd
 from scipy.spatial import ConvexHull, QhullError
 
 from .errors import InputError
+from .families import FAMILIES
 from .io import read_parquet
 
 log = logging.getLogger(__name__)
@@ -600,6 +601,11 @@ def candidate_metrics(candidates: pd.DataFrame, properties, hand, *, mu=0.5, con
     counts = df.attrs.get("degenerate_counts", {})
     df.insert(0, "grasp_id", candidates["grasp_id"].to_numpy())
     df["n_contacts"] = n
+    # the grasp family (docs/candidates.md), one-hot for the beyond-the-paper models; never one of the seven
+    family = candidates["family"].astype(str).to_numpy() if "family" in candidates else np.full(len(df), "precision")
+    df["family"] = family
+    for f in FAMILIES:
+        df[f"family_{f}"] = (family == f).astype(np.int64)
     df.attrs["degenerate_counts"] = counts
     return df
 

@@ -150,7 +150,8 @@ def features_of(feature_set: str) -> tuple[str, ...]:
     """Feature columns of a feature set.
 
     ``"seven"``: the paper's seven normalised metrics; ``"extended"``: those plus
-    ``epsilon_norm, force_closure, n_contacts``; a metric name such as ``"Q_A1"``:
+    ``epsilon_norm, force_closure, n_contacts`` and the grasp family one-hot (``family_power``,
+    ``family_precision``, ``family_antipodal``); a metric name such as ``"Q_A1"``:
     that metric alone (Table I).
     """
     if feature_set == "seven":

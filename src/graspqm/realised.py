@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import logging
 import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -262,8 +263,53 @@ def preshape_labels(datasets: pd.DataFrame, candidates: pd.DataFrame) -> pd.Data
     return pd.DataFrame(rows, columns=["hand", "preshape", "value", "clusters", "robust", "fragile", "futile"])
 
 
+def antipodal_angle(points, normals, n: int) -> float:
+    """Degrees by which the best-opposed pair of a grasp's contacts misses antipodal: the smallest, over
+    pairs, of the larger angle between the pair's connecting line and each inward normal (0: exactly
+    antipodal; nan with fewer than two contacts)."""
+    if n < 2:
+        return float("nan")
+    P = np.asarray(points, dtype=float).reshape(-1, 3)
+    N = np.asarray(normals, dtype=float).reshape(-1, 3)
+    best = np.inf
+    for i in range(n):
+        for j in range(i + 1, n):
+            u = P[j] - P[i]
+            d = np.linalg.norm(u)
+            if d < 1e-9:
+                continue
+            u /= d
+            a = max(np.degrees(np.arccos(np.clip(N[i] @ u, -1, 1))), np.degrees(np.arccos(np.clip(-N[j] @ u, -1, 1))))
+            best = min(best, a)
+    return float(best) if np.isfinite(best) else float("nan")
+
+
+def family_table(candidates: pd.DataFrame, datasets: pd.DataFrame, summaries: pd.DataFrame | None = None
+                 ) -> pd.DataFrame:
+    """Per hand and grasp family: candidates, acceptance of the family's attempts, palm contact, contacts
+    within 30 degrees of antipodal, voting executions, success rate (stable over voting) and the shares
+    of Robust / Fragile / Futile clusters (docs/candidates.md, "Grasp families")."""
+    c = candidates.assign(family=candidates["family"] if "family" in candidates else "precision")
+    c = c.assign(palm=[any(ln == "palm" for ln in links) for links in c["contact_links"]],
+                 antipodal30=[antipodal_angle(p, nr, k) <= 30.0 for p, nr, k in
+                              zip(c["contact_points"], c["contact_normals"], c["n_contacts"])])
+    out = c.groupby(["hand", "family"]).agg(candidates=("grasp_id", "size"), palm_contact=("palm", "mean"),
+                                             within_30deg_of_antipodal=("antipodal30", "mean"))
+    if summaries is not None and len(summaries) and "family" in summaries:
+        s = summaries[summaries["family"] != "all"].groupby(["hand", "family", "reason"])["count"].sum().unstack()
+        out = out.join((s["accepted"] / s["attempts"]).rename("acceptance"))
+    ds = datasets.assign(family=datasets["grasp_id"].map(c.set_index("grasp_id")["family"]))
+    votes = ds[ds["binary"].isin(["stable", "unstable"])]
+    out = out.join(votes.groupby(["hand", "family"]).agg(voting_executions=("binary", "size"),
+                                                         success_rate=("binary", lambda b: (b == "stable").mean())))
+    clusters = ds.drop_duplicates(["grasp_id", "weight_variant"])
+    shares = clusters.groupby(["hand", "family"])["category"].value_counts(normalize=True).unstack(fill_value=0.0)
+    out = out.join(shares.reindex(columns=["robust", "fragile", "futile"], fill_value=0.0).add_suffix("_share"))
+    return out.reset_index()
+
+
 def run_compare_plan_and_execution(realised_paths, metrics_paths, tables: dict, figure, log=None,
-                                   datasets_paths=(), candidates_paths=()) -> dict:
+                                   datasets_paths=(), candidates_paths=(), summaries_paths=()) -> dict:
     """Workflow entry: the plan-vs-execution table, the planned-vs-realised metric AUCs and the
     label shares per preshape value of the study.
 
@@ -293,6 +339,19 @@ def run_compare_plan_and_execution(realised_paths, metrics_paths, tables: dict, 
         write_text("Label shares of the clusters per preshape value (angles in degrees)\n\n"
                    + markdown_table(pre.round(3)) + "\n", tables["preshape_md"])
         log.info("labels per preshape value\n%s", pre.to_string())
+    if "families_md" in tables:
+        ds = pd.concat([read_parquet(p, columns=["grasp_id", "hand", "weight_variant", "binary", "category"])
+                        for p in datasets_paths], ignore_index=True)
+        cands = pd.concat([read_parquet(p) for p in candidates_paths], ignore_index=True)
+        summ = pd.concat([read_parquet(p).assign(hand=Path(p).parent.parent.name) for p in summaries_paths],
+                         ignore_index=True) if summaries_paths else None
+        out["families"] = fam = family_table(cands, ds, summ)
+        fam.to_csv(tables["families_csv"], index=False)
+        write_text("Grasp families per hand: candidates, acceptance of the family's attempts, palm contact, "
+                   "contacts within 30 deg of antipodal, voting executions, success rate and cluster label shares "
+                   "(docs/candidates.md, Grasp families)\n\n" + markdown_table(fam.round(3)) + "\n",
+                   tables["families_md"])
+        log.info("grasp families\n%s", fam.to_string())
     return out
 
 

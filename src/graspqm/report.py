@@ -762,6 +762,8 @@ def read_candidate_summaries(paths: Sequence[str | os.PathLike]) -> pd.DataFrame
             df = df.assign(hand=Path(p).parent.parent.name)
         if "object" not in df.columns:
             df = df.assign(object=Path(p).parent.name)
+        if "family" in df.columns:  # per-family rows break the totals down; the totals are family "all"
+            df = df[(df["family"] == "all") & (df["reason"] != "lines_redrawn")]
         frames.append(df[["hand", "object", "reason", "count"]])
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=["hand", "object", "reason",
                                                                                      "count"])

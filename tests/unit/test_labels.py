@@ -25,6 +25,9 @@ def _metrics(ids: list[str]) -> pd.DataFrame:
     df["epsilon_norm"] = 0.5
     df["force_closure"] = True
     df["n_contacts"] = 3
+    df["family"] = ["power", "precision", "antipodal"] * (len(ids) // 3) + ["precision"] * (len(ids) % 3)
+    for f in ("power", "precision", "antipodal"):
+        df[f"family_{f}"] = (df["family"] == f).astype(int)
     return df
 
 

@@ -123,7 +123,8 @@ def candidates_of(hand):
 
 
 def candidate_params(wildcards):
-    return candidates_of(wildcards.hand)
+    # the antipodal pair test uses the metrics' friction coefficient (one mu for plan and metrics)
+    return {**candidates_of(wildcards.hand), "pair_mu": config["metrics"]["mu"]}
 
 
 def metrics_of_hand(wildcards):

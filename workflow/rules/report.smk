@@ -69,6 +69,7 @@ rule compare_plan_and_execution:
         metrics=all_pairs("results/{hand}/{object}/metrics.parquet"),
         datasets=expand("results/datasets/{hand}.parquet", hand=HANDS),
         candidates=all_pairs("results/{hand}/{object}/candidates.parquet"),
+        summaries=all_pairs("results/{hand}/{object}/candidates_summary.parquet"),
     output:
         plan_csv="results/tables/plan_vs_execution.csv",
         plan_md=report("results/tables/plan_vs_execution.md", caption="../report/plan_vs_execution.rst",
@@ -76,6 +77,8 @@ rule compare_plan_and_execution:
         auc_csv="results/tables/metric_success_auc.csv",
         auc_md="results/tables/metric_success_auc.md",
         preshape_md="results/tables/preshape_labels.md",
+        families_csv="results/tables/families.csv",
+        families_md=report("results/tables/families.md", caption="../report/families.rst", category="Candidates"),
         figure=report("results/figures/metric_success_auc.png", caption="../report/metric_success_auc.rst",
                       category="Plan and execution"),
     log:

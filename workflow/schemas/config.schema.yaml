@@ -151,7 +151,22 @@ properties:
       sphere_offset: {type: number, minimum: 0, default: 0.3, description: "Sphere lines pass the centre of mass up to this fraction of rho sideways."}
       n_rolls: {type: integer, minimum: 0, default: 12, description: "Roll angles about the approach axis (0 = continuous)."}
       standoff_mm: {type: number, minimum: 0, default: 50, description: "Pre-grasp distance back along the approach, mm."}
-      backoff_max_mm: {type: number, minimum: 0, default: 20, description: "After first touch back off uniformly in [0, this] mm (0 = power grasps)."}
+      backoff_min_mm: {type: number, minimum: 0, default: 2, description: "Precision family: back off at least this after the first touch, mm (the palm stays clear)."}
+      backoff_max_mm: {type: number, minimum: 0, default: 20, description: "Precision family: back off at most this after the first touch, mm."}
+      families:
+        type: object
+        description: "Share of attempts per grasp family (docs/candidates.md, Grasp families); default: the hand sidecar's families."
+        additionalProperties: false
+        minProperties: 1
+        properties:
+          power: {type: number, minimum: 0}
+          precision: {type: number, minimum: 0}
+          antipodal: {type: number, minimum: 0}
+      power_offset: {type: number, minimum: 0, default: 0.1, description: "Power lines pass the centre of mass up to this fraction of rho sideways."}
+      power_roll_sigma_deg: {type: number, minimum: 0, default: 10, description: "Spread of the power roll about the one that puts the hand's opposition across the object's narrowest width, deg."}
+      pair_depth_tol_mm: {type: number, minimum: 0, default: 10, description: "Antipodal: a touch this much before the fingertip pads reach the pair still counts, mm."}
+      pair_approach_spread_deg: {type: number, minimum: 0, maximum: 90, default: 60, description: "Antipodal approaches turn about the pair's axis up to this either side of the most downward one, deg."}
+      free_redraws: {type: integer, minimum: 0, default: 8, description: "Redraw a line on which the open hand meets the table in every pose (or misses the object) up to this many times; counted as lines_redrawn."}
       touch_tol_mm: {type: number, exclusiveMinimum: 0, default: 0.5, description: "A link this close stops moving, mm."}
       contact_tol_mm: {type: number, exclusiveMinimum: 0, default: 1.0, description: "A link this close at the end is a contact, mm."}
       max_penetration_mm: {type: number, minimum: 0, default: 1.0, description: "Reject deeper penetration, mm."}

@@ -8,9 +8,10 @@ out = snakemake.output  # noqa: F821
 run_compare_plan_and_execution(
     snakemake.input.realised,  # noqa: F821
     snakemake.input.metrics,  # noqa: F821
-    {k: out[k] for k in ("plan_csv", "plan_md", "auc_csv", "auc_md", "preshape_md")},
+    {k: out[k] for k in ("plan_csv", "plan_md", "auc_csv", "auc_md", "preshape_md", "families_csv", "families_md")},
     out.figure,
     log=log,
     datasets_paths=snakemake.input.datasets,  # noqa: F821
     candidates_paths=snakemake.input.candidates,  # noqa: F821
+    summaries_paths=snakemake.input.summaries,  # noqa: F821
 )

@@ -38,6 +38,10 @@ fingers:                         # closing fingers: close DOF, joints and links 
   f2: {dof: f2_flex, joints: [bh_j22, bh_j23], links: [bh_f2_prox, bh_f2_dist]}
   f3: {dof: f3_flex, joints: [bh_j32, bh_j33], links: [bh_f3_prox, bh_f3_dist]}
 contact_links: [palm, bh_f1_prox, bh_f1_dist, bh_f2_prox, bh_f2_dist, bh_f3_prox, bh_f3_dist]
+families:                        # grasp families and their share of attempts (docs/candidates.md, "Grasp families")
+  power: {share: 0.5}            # palm first, fingers wrap from their open 30 deg
+  precision: {share: 0.3}        # fingertips, backed off after the first touch
+  antipodal: {share: 0.2}        # two opposed fingers on a friction-cone pair (F1 vs F2 at spread 90, F3 vs F1+F2 at 0)
 preshapes:                       # grids the candidate sampler draws from
   spread_deg: [0, 30, 60, 90]    # 0: F1, F2 opposing the thumb; 60: three fingers at 120 deg; 90: F1 opposing F2
   aperture: [0.0, 0.3]           # fraction of each flexion's travel closed at the pre-grasp (our choice)

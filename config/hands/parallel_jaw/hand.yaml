@@ -19,6 +19,10 @@ fingers:
   right: {dof: grip, joints: [pj_j_right], links: [pj_finger_right]}
   left: {dof: grip, joints: [pj_j_left], links: [pj_finger_left]}
 contact_links: [palm, pj_finger_right, pj_finger_left]
+families:                        # grasp families and their share of attempts (docs/candidates.md, "Grasp families")
+  antipodal: {share: 0.5}        # the jaws on a friction-cone pair (Dex-Net's sampler)
+  precision: {share: 0.3}        # jaws closed where the first touch left them, backed off
+  power: {share: 0.2}            # palm against the object, then the jaws close
 preshapes:
   aperture: [0.0, 0.5]           # pre-grasp opening: 80 mm, or 40 mm (fraction of the stroke closed; our choice)
 grip:                            # the real hand's specification (Franka Hand data sheet)
