@@ -106,6 +106,8 @@ class SamplerParams:
         A line on which the open hand meets the table in every stable pose, or misses the
         object, is drawn again (same family) up to this many times before it counts as an
         attempt (0: never).
+    pair_margin : float
+        Antipodal: the hand pre-closes to between this and this + 20 mm (m) wider than the pair.
     pair_approach_spread_deg : float
         Antipodal approaches turn about the pair's axis up to this (deg) either side of the
         most downward one.
@@ -131,7 +133,7 @@ class SamplerParams:
     surface_fraction: float = 0.5
     n_rolls: int = 12
     standoff: float = 0.05
-    backoff_min: float = 0.0
+    backoff_min: float = 0.002
     backoff_max: float = 0.02
     families: dict | None = None
     power_offset: float = 0.1
@@ -139,6 +141,7 @@ class SamplerParams:
     pair_mu: float = 0.5
     pair_depth_tol: float = 0.01
     pair_approach_spread_deg: float = 60.0
+    pair_margin: float = 0.01
     free_redraws: int = 8
     sphere_offset: float = 0.3
     touch_tol: float = TOUCH_TOL
@@ -153,7 +156,7 @@ class SamplerParams:
         """From the config's ``candidates`` section (degrees / millimetres where it says so)."""
         cfg = dict(cfg or {})
         mm = {"standoff_mm": "standoff", "backoff_min_mm": "backoff_min", "backoff_max_mm": "backoff_max",
-              "pair_depth_tol_mm": "pair_depth_tol", "touch_tol_mm": "touch_tol",
+              "pair_depth_tol_mm": "pair_depth_tol", "pair_margin_mm": "pair_margin", "touch_tol_mm": "touch_tol",
               "contact_tol_mm": "contact_tol", "max_penetration_mm": "max_penetration",
               "table_clearance_mm": "table_clearance", "merge_radius_mm": "merge_radius"}
         kw = {}
@@ -261,10 +264,13 @@ class CandidateSampler:
         self.pre_combos, self.preshapes_dropped = self._preshape_combos()
         self._z_front = self._palm_front()
         self.shares = self._shares(params.families)
+        pair_combos, pair_opp = self._pair_combos() if self.shares.get("antipodal", 0) > 0 else (
+            self.pre_combos[:0], Opposition(np.zeros((0, 3)), np.zeros(0), np.zeros(0)))
         self.context = DrawContext(self.mesh, self.com, self.rho,
                                    np.array([T[2, :3] for T in self.poses]).reshape(-1, 3), params,
-                                   self.pre_combos, self.axis, self._opposition(), params.pair_mu)
-        if self.shares.get("antipodal", 0) > 0 and not self.context.opposition.exists.any():
+                                   self.pre_combos, self.axis, self._opposition(self.pre_combos), params.pair_mu,
+                                   pair_combos, pair_opp)
+        if self.shares.get("antipodal", 0) > 0 and not len(pair_combos):
             raise InputError(hand.sidecar_path, "no preshape puts two fingers opposite each other, so the "
                              "antipodal family has nothing to align with the pair", "families.antipodal")
         # _vertices concatenates the links' hull vertices by size, so that the k-DOP windows
@@ -292,20 +298,36 @@ class CandidateSampler:
             raise InputError(None, f"shares must be >= 0 and not all 0, got {asked}", "candidates.families")
         return shares
 
-    def _opposition(self) -> Opposition:
+    def _pair_combos(self) -> tuple[np.ndarray, Opposition]:
+        """The antipodal family's preshapes: the preshape grids with the aperture on a fine grid (every
+        5 % of the travel up to half of it: a pinch, not a fist), keeping those with an opposition whose fingers do not cross."""
+        grids = [*self.pre_grids[:-1], np.arange(0.0, 0.501, 0.05)]
+        combos = np.stack(np.meshgrid(*grids, indexing="ij"), axis=-1).reshape(-1, len(grids))
+        opp = self._opposition(combos)
+        keep = opp.exists
+        keep[keep] = ~self.self_collision(fk(self.hand, self.q_open(combos[keep])))
+        return combos[keep], Opposition(opp.axis[keep], opp.gap[keep], opp.pad[keep])
+
+    def _opposition(self, combos: np.ndarray) -> Opposition:
         """Each preshape combination's :class:`graspqm.families.Opposition` (fingertip links, open hand)."""
-        q0 = self.q_open(self.pre_combos)
+        q0 = self.q_open(combos)
         frames = fk(self.hand, q0)
         # a little closed: every close DOF 5 % of its travel on
-        pre = self.pre_combos.copy()
+        pre = combos.copy()
         pre[:, -1] = np.minimum(pre[:, -1] + 0.05, 0.999)
         moved = fk(self.hand, self.q_open(pre))
-        tips = [spec.links[-1] for spec in self.hand.fingers.values() if spec.links and spec.links[-1] in self.geometry]
+        fingers = [[ln for ln in spec.links if ln in self.geometry] for spec in self.hand.fingers.values()]
+        fingers = [f for f in fingers if f]
         axes, gaps, pads = [], [], []
-        for r in range(len(self.pre_combos)):
-            V = [self.geometry[ln].vertices @ frames[ln][r, :3, :3].T + frames[ln][r, :3, 3] for ln in tips]
-            M = [self.geometry[ln].vertices @ moved[ln][r, :3, :3].T + moved[ln][r, :3, 3] for ln in tips]
-            a, g, d = opposition(V, M, self.axis)
+
+        def placed(F, ln, r):
+            return self.geometry[ln].vertices @ F[ln][r, :3, :3].T + F[ln][r, :3, 3]
+
+        for r in range(len(combos)):
+            V = [placed(frames, f[-1], r) for f in fingers]
+            M = [placed(moved, f[-1], r) for f in fingers]
+            B = [np.concatenate([placed(frames, ln, r) for ln in f]) for f in fingers]
+            a, g, d = opposition(V, M, self.axis, B)
             axes.append(a)
             gaps.append(g)
             pads.append(d)

@@ -155,9 +155,18 @@ def check_config(config: Mapping[str, Any], config_file: str | os.PathLike,
                 fail(key, f"hand {hand!r}: {e}")
 
 
+#: A config path with this prefix names a file of the model collection pybullet ships (pybullet_data):
+#: real object models that are not our stand-ins (config/real_objects.yaml).
+PYBULLET_DATA = "pybullet_data://"
+
+
 def config_path(p: str, repo: str | os.PathLike) -> str:
     """A config path as the workflow opens it: absolute as is; relative to the working directory
-    if it exists there, else to the repository."""
+    if it exists there, else to the repository; ``pybullet_data://<file>`` inside pybullet_data."""
+    if str(p).startswith(PYBULLET_DATA):
+        import pybullet_data  # noqa: PLC0415  (pybullet only where a config asks for its models)
+
+        return str(Path(pybullet_data.getDataPath()) / str(p)[len(PYBULLET_DATA):])
     q = Path(p)
     if q.is_absolute() or q.exists():
         return str(q)

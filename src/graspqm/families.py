@@ -79,15 +79,17 @@ class Opposition:
         return np.isfinite(self.axis[:, 0])
 
 
-def opposition(tips: list[np.ndarray], moved: list[np.ndarray], approach_axis: np.ndarray
-               ) -> tuple[np.ndarray, float, float]:
+def opposition(tips: list[np.ndarray], moved: list[np.ndarray], approach_axis: np.ndarray,
+               fingers: list[np.ndarray] | None = None) -> tuple[np.ndarray, float, float]:
     """The opposition of an open hand from its fingertip links' vertices (palm frame), open (``tips``)
     and a little closed (``moved``).
 
     The axis is the principal direction of the fingertips' closing motions across the approach; the
     fingertips moving along it and those moving against it are the two opposed groups; the gap is
-    between their inner extents, and the pad depth is a tenth of the tips' length below their far
-    end along the approach (a pinch takes the object near the fingertips).
+    between their inner extents from 40 mm above the pad down to the tips (over all the finger's links,
+    ``fingers``, when given: a curled finger's proximal link may stand farther in than its tip), and the
+    pad depth is a tenth of the tips' length below their far end along the approach (a pinch takes the
+    object near the fingertips).
 
     Returns
     -------
@@ -110,11 +112,16 @@ def opposition(tips: list[np.ndarray], moved: list[np.ndarray], approach_axis: n
     backward = [t for t, s in zip(tips, along) if s < -0.5]
     if not forward or not backward:
         return none
-    gap = min(float((t @ axis).min()) for t in backward) - max(float((t @ axis).max()) for t in forward)
-    if gap <= 0:
-        return none
     z = np.concatenate([t @ a for t in forward + backward])
-    return axis, gap, float(z.max() - 0.1 * (z.max() - z.min()))
+    pad = float(z.max() - 0.1 * (z.max() - z.min()))
+    # the opening where the pair sits: every finger point from 40 mm above the pad to the tips
+    bodies = fingers if fingers is not None else tips
+    near = [b[b @ a >= pad - 0.04] for b in bodies]
+    lo = [float((b @ axis).min()) for b, s in zip(near, along) if s < -0.5 and len(b)]
+    hi = [float((b @ axis).max()) for b, s in zip(near, along) if s > 0.5 and len(b)]
+    if not lo or not hi or min(lo) - max(hi) <= 0:
+        return none
+    return axis, min(lo) - max(hi), pad
 
 
 @dataclass
@@ -128,8 +135,10 @@ class DrawContext:
     params: object  # graspqm.candidates.SamplerParams
     pre_combos: np.ndarray  # (k, n_pre), aperture last
     hand_axis: np.ndarray  # (3,) approach axis, palm frame
-    opposition: Opposition
+    opposition: Opposition  # of each row of pre_combos
     mu: float  # friction coefficient of the antipodal pair test
+    pair_combos: np.ndarray  # (m, n_pre): the antipodal preshapes, apertures on a fine grid, each with an opposition
+    pair_opposition: Opposition  # of each row of pair_combos
 
     def __post_init__(self):
         v = np.asarray(self.mesh.vertices, dtype=float) - self.com
@@ -315,25 +324,31 @@ def antipodal_pairs(mesh, points: np.ndarray, normals: np.ndarray, mu: float) ->
 
 
 def draw_antipodal(rng: np.random.Generator, ctx: DrawContext, b: int) -> Draw:
-    """Antipodal pairs: surface samples whose line into the object leaves it inside both friction cones
-    and fits the opposed fingers; the fingers' axis on the pair, the approach perpendicular to it from the
-    free half-space within ``pair_approach_spread_deg`` of straight down; an attempt that finds no pair in eight tries is a ``missed_object`` line
-    (``point`` nan)."""
+    """Antipodal pairs: surface samples whose line into the object leaves it inside both friction cones;
+    the hand pre-closed so its opposed fingertips stand ``pair_margin`` to ``pair_margin`` + 20 mm wider
+    than the pair (the tightest such aperture of a random preshape; fingers that start near the object
+    sweep little), their axis on the pair, the approach perpendicular to it from the free half-space
+    within ``pair_approach_spread_deg`` of straight down. An attempt that finds no pair the hand can
+    span in eight tries is a ``missed_object`` line (``point`` nan)."""
     p = ctx.params
     pose, up = _poses(rng, ctx, b)
-    ok_c = np.flatnonzero(ctx.opposition.exists)
-    combo = ok_c[rng.integers(len(ok_c), size=b)]
-    gap = ctx.opposition.gap[combo]
+    gaps = ctx.pair_opposition.gap
     p1 = np.full((b, 3), np.nan)
     p2 = np.full((b, 3), np.nan)
+    combo = np.zeros(b, dtype=int)
     todo = np.arange(b)
     for _ in range(8):
         pts, faces = sample_surface(ctx.mesh, todo.size, rng)
         nrm = np.asarray(ctx.mesh.face_normals, dtype=float)[faces]
         other, good = antipodal_pairs(ctx.mesh, pts, nrm, ctx.mu)
-        width = np.linalg.norm(other - pts, axis=1)
-        good &= width <= 0.9 * gap[todo]
-        p1[todo[good]], p2[todo[good]] = pts[good], other[good]
+        need = np.linalg.norm(other - pts, axis=1) + p.pair_margin
+        fits = gaps[None, :] >= need[:, None]  # (n, m)
+        snug = fits & (gaps[None, :] <= need[:, None] + 0.02)
+        score = rng.random(fits.shape) + 1.0 * ~snug + 2.0 * ~fits
+        pick = np.argmin(np.where(snug.any(axis=1, keepdims=True), score, np.where(fits, gaps[None, :], np.inf)
+                                  + 3.0), axis=1)
+        good &= fits.any(axis=1)
+        p1[todo[good]], p2[todo[good]], combo[todo[good]] = pts[good], other[good], pick[good]
         todo = todo[~good]
         if not todo.size:
             break
@@ -351,10 +366,11 @@ def draw_antipodal(rng: np.random.Generator, ctx: DrawContext, b: int) -> Draw:
     frac = (rng.integers(k, size=b) + 0.5) / k if k else rng.random(b)
     theta = phi + np.pi + math.radians(p.pair_approach_spread_deg) * (2.0 * frac - 1.0)
     dirs = np.cos(theta)[:, None] * e1 + np.sin(theta)[:, None] * e2
-    roll = aligning_roll(dirs, ctx.opposition.axis[combo], u, ctx.hand_axis) + np.pi * rng.integers(2, size=b)
+    axis = ctx.pair_opposition.axis[combo]
+    roll = aligning_roll(dirs, axis, u, ctx.hand_axis) + np.pi * rng.integers(2, size=b)
     point = 0.5 * (p1 + p2)
     return Draw(np.full(b, "antipodal", dtype=object), np.full(b, "pair", dtype=object), point, dirs, roll,
-                ctx.pre_combos[combo], np.zeros(b), ctx.opposition.pad[combo], pose)
+                ctx.pair_combos[combo], np.zeros(b), ctx.pair_opposition.pad[combo], pose)
 
 
 SAMPLERS = {"power": draw_power, "precision": draw_precision, "antipodal": draw_antipodal}

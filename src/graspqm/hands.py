@@ -705,12 +705,9 @@ def _parse_families(raw, sp: Path, dofs: dict, jtypes: dict) -> dict | None:
         for unit in ("deg", "mm"):
             for dn, v in (spec.get(f"open_{unit}") or {}).items():
                 k = f"{key}.open_{unit}.{dn}"
-                if dn not in dofs or dofs[dn].role != "close":
-                    raise InputError(sp, f"not a close DOF; close DOFs are "
-                                     f"{[d for d in dofs if dofs[d].role == 'close']}", k)
-                want = "mm" if jtypes.get(next(iter(dofs[dn].joints))) == "prismatic" else "deg"
-                if unit != want:
-                    raise InputError(sp, f"DOF {dn} is in {want}", k)
+                want = ("mm" if dn in dofs and jtypes.get(next(iter(dofs[dn].joints))) == "prismatic" else "deg")
+                if dn in dofs and unit != want:
+                    raise InputError(sp, f"DOF {dn} is in {want}", k)  # an unknown DOF: check_families says so
                 opened[str(dn)] = _num(v, sp, k) * _UNITS[unit]
         if opened and name != "power":
             raise InputError(sp, "only the power family opens the hand its own way", key)
@@ -738,7 +735,11 @@ def check_families(model: "HandModel", shares, source, key: str) -> None:
                              f"in the contact_links of {model.sidecar_path.name}", f"{key}.{name}")
         fam = model.families.get(name)
         lim = model.dof_limits
+        close = [d.name for d in model.dofs if d.role == "close"]
         for dn, v in (fam.open if fam else {}).items():
+            if dn not in close:
+                raise InputError(model.sidecar_path, f"not a close DOF; close DOFs are {close}",
+                                 f"families.{name}.open_deg.{dn}")
             k = model.dof_index(dn)
             if not lim[k, 0] - _TOL <= v <= lim[k, 1] + _TOL:
                 raise InputError(model.sidecar_path, f"{v:g} is outside the DOF's range [{lim[k, 0]:g}, "

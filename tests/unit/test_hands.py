@@ -261,6 +261,17 @@ def _set(path, value):
      "hand.yaml", "fingers.f1.links", "not a chain"),
     (_set(["preshapes", "spread_deg"], [0, 200]), None, "hand.yaml", "preshapes.spread", "outside"),
     (_set(["dofs", "spread", "role"], "wiggle"), None, "hand.yaml", "dofs.spread.role", "unknown role"),
+    (_set(["families"], {"pinch": {"share": 1.0}}), None, "hand.yaml", "families.pinch", "unknown grasp family"),
+    (_set(["contact_links"], ["bh_f1_prox", "bh_f1_dist", "bh_f2_prox", "bh_f2_dist", "bh_f3_prox", "bh_f3_dist"]),
+     None, "hand.yaml", "families.power", "needs the palm in contact"),
+    (_set(["families", "power", "open_deg"], {"spread": 10}), None, "hand.yaml", "families.power.open_deg.spread",
+     "not a close DOF"),
+    (_set(["families", "power", "open_deg"], {"f1_flex": 170}), None, "hand.yaml",
+     "families.power.open_deg.f1_flex", "outside the DOF's range"),
+    (_set(["families", "precision", "open_deg"], {"f1_flex": 10}), None, "hand.yaml", "families.precision",
+     "only the power family"),
+    (_set(["families"], {"power": {"share": 0.0}, "precision": {"share": 0}}), None, "hand.yaml", "families",
+     "add up to 0"),
 ])
 def test_broken_hand_raises_input_error_naming_file_and_key(tmp_path, sidecar_edit, urdf_edit, file, key, problem):
     side = broken_barrett(tmp_path, sidecar_edit, urdf_edit)

@@ -89,11 +89,9 @@ def canonical(value):
 
 
 def repo_path(p):
-    """A config path: absolute as is; relative to the working directory if it exists there, else to the repo."""
-    p = Path(p)
-    if p.is_absolute() or p.exists():
-        return str(p)
-    return str(REPO / p)
+    """A config path as the workflow opens it (graspqm.configcheck.config_path: absolute, the working
+    directory, the repo, or ``pybullet_data://<file>``)."""
+    return config_path(p, REPO)
 
 
 def objects_of(hand):

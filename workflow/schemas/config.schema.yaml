@@ -164,6 +164,7 @@ properties:
           antipodal: {type: number, minimum: 0}
       power_offset: {type: number, minimum: 0, default: 0.1, description: "Power lines pass the centre of mass up to this fraction of rho sideways."}
       power_roll_sigma_deg: {type: number, minimum: 0, default: 10, description: "Spread of the power roll about the one that puts the hand's opposition across the object's narrowest width, deg."}
+      pair_margin_mm: {type: number, minimum: 0, default: 10, description: "Antipodal: the hand pre-closes to between this and this + 20 mm wider than the pair, mm."}
       pair_depth_tol_mm: {type: number, minimum: 0, default: 10, description: "Antipodal: a touch this much before the fingertip pads reach the pair still counts, mm."}
       pair_approach_spread_deg: {type: number, minimum: 0, maximum: 90, default: 60, description: "Antipodal approaches turn about the pair's axis up to this either side of the most downward one, deg."}
       free_redraws: {type: integer, minimum: 0, default: 8, description: "Redraw a line on which the open hand meets the table in every pose (or misses the object) up to this many times; counted as lines_redrawn."}

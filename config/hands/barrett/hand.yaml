@@ -39,7 +39,9 @@ fingers:                         # closing fingers: close DOF, joints and links 
   f3: {dof: f3_flex, joints: [bh_j32, bh_j33], links: [bh_f3_prox, bh_f3_dist]}
 contact_links: [palm, bh_f1_prox, bh_f1_dist, bh_f2_prox, bh_f2_dist, bh_f3_prox, bh_f3_dist]
 families:                        # grasp families and their share of attempts (docs/candidates.md, "Grasp families")
-  power: {share: 0.5}            # palm first, fingers wrap from their open 30 deg
+  power:                         # palm first: fingers opened flatter (10 deg) so the palm reaches low objects
+    share: 0.5
+    open_deg: {f1_flex: 10, f2_flex: 10, f3_flex: 10}
   precision: {share: 0.3}        # fingertips, backed off after the first touch
   antipodal: {share: 0.2}        # two opposed fingers on a friction-cone pair (F1 vs F2 at spread 90, F3 vs F1+F2 at 0)
 preshapes:                       # grids the candidate sampler draws from

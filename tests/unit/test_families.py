@@ -1,0 +1,179 @@
+"""Grasp families (graspqm.families): the pair test, the opposition of the open hand, the rolls and the
+free half-space, checked by hand; and what each family's candidates are (docs/candidates.md)."""
+
+from __future__ import annotations
+
+import math
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+import trimesh
+
+from graspqm.candidates import CandidateSampler, SamplerParams, sample_candidates
+from graspqm.errors import InputError
+from graspqm.families import FAMILIES, aligning_roll, antipodal_pairs, free_directions, opposition, palm_rotations
+from graspqm.hands import load_hand
+from graspqm.objects import ObjectModel, load_mesh, prepare_object
+from graspqm.realised import antipodal_angle
+
+ROOT = Path(__file__).resolve().parents[2]
+HANDS = ROOT / "config" / "hands"
+
+
+def _object(mesh, name, poses=2) -> ObjectModel:
+    mesh, props = prepare_object(f"{name}.obj", name=name, mesh=mesh, max_stable_poses=poses)
+    return ObjectModel(mesh=mesh, properties=props, convex_path=Path("unused"))
+
+
+@pytest.fixture(scope="module")
+def hands():
+    return {h: load_hand(HANDS / h / "hand.yaml") for h in ("barrett", "sdh", "parallel_jaw")}
+
+
+@pytest.fixture(scope="module")
+def bottle():
+    return _object(load_mesh(ROOT / "resources" / "objects" / "bottle_050.obj"), "bottle_050")
+
+
+def test_a_box_face_pairs_with_the_opposite_face_and_a_sharp_wedge_does_not():
+    box = trimesh.creation.box(extents=(0.06, 0.04, 0.02))
+    p = np.array([[0.03, 0.005, 0.002], [0.03, -0.01, -0.004]])
+    other, ok = antipodal_pairs(box, p, np.tile([1.0, 0, 0], (2, 1)), mu=0.5)
+    assert ok.all()
+    np.testing.assert_allclose(other, [[-0.03, 0.005, 0.002], [-0.03, -0.01, -0.004]], atol=1e-9)
+    # a wedge whose two faces meet at 80 deg: the normals are 100 deg apart, the line between two points
+    # facing each other misses each cone (half-angle atan 0.5 = 26.6 deg) by far
+    half = math.radians(40.0)
+    wedge = trimesh.creation.extrude_polygon(
+        __import__("shapely.geometry", fromlist=["Polygon"]).Polygon(
+            [(0, 0), (0.05 * math.cos(half), 0.05 * math.sin(half)), (0.05 * math.cos(half), -0.05 * math.sin(half))]),
+        height=0.02)
+    f = int(np.argmax(wedge.face_normals @ np.array([-math.sin(half), math.cos(half), 0.0])))
+    q = wedge.triangles_center[f][None]
+    other, ok = antipodal_pairs(wedge, q, wedge.face_normals[f][None], mu=0.5)
+    assert np.isfinite(other).all() and not ok[0]
+    # with friction large enough for the 50 deg each side the same pair holds
+    assert antipodal_pairs(wedge, q, wedge.face_normals[f][None], mu=math.tan(math.radians(60)))[1][0]
+
+
+def test_the_jaw_opposes_its_fingers_along_x_with_its_80_mm_opening(hands):
+    s = CandidateSampler(hands["parallel_jaw"], _object(trimesh.creation.box(extents=(0.04, 0.04, 0.04)), "box"),
+                         SamplerParams())
+    opp = s.context.opposition
+    open_row = int(np.argmin(s.pre_combos[:, -1]))
+    assert abs(abs(opp.axis[open_row] @ [1.0, 0.0, 0.0]) - 1.0) < 1e-9
+    assert opp.gap[open_row] == pytest.approx(0.080, abs=1e-6)  # inner faces at +-40 mm
+    assert opp.pad[open_row] == pytest.approx(0.054 - 0.1 * 0.054, abs=1e-6)
+    # aperture 0.5 closes half the stroke: a 40 mm opening
+    half = int(np.argmax(s.pre_combos[:, -1]))
+    assert opp.gap[half] == pytest.approx(0.040, abs=1e-6)
+
+
+def test_three_fingers_at_120_degrees_have_no_opposition_and_two_against_one_do():
+    tip = np.array([[0.0, 0.0, 0.1], [0.0, 0.0, 0.12], [0.005, 0.0, 0.1]])
+
+    def at(angle, r):
+        c = np.array([r * math.cos(angle), r * math.sin(angle), 0.0])
+        return tip + c, tip + 0.9 * c  # closing moves each tip toward the axis
+    star = [at(k * 2 * math.pi / 3, 0.05) for k in range(3)]
+    axis, gap, _ = opposition([t for t, _ in star], [m for _, m in star], np.array([0.0, 0.0, 1.0]))
+    assert np.isnan(axis).all() and gap == 0.0
+    two_one = [at(math.radians(160), 0.05), at(math.radians(200), 0.05), at(0.0, 0.05)]
+    axis, gap, pad = opposition([t for t, _ in two_one], [m for _, m in two_one], np.array([0.0, 0.0, 1.0]))
+    assert abs(abs(axis[0]) - 1.0) < 0.05
+    assert 0.05 < gap < 0.1 and pad == pytest.approx(0.12 - 0.1 * 0.02)
+
+
+def test_the_aligning_roll_turns_the_palm_axis_onto_the_target():
+    rng = np.random.default_rng(3)
+    a = rng.normal(size=(50, 3))
+    a /= np.linalg.norm(a, axis=1, keepdims=True)
+    target = rng.normal(size=(50, 3))
+    for hand_axis in (np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0])):
+        palm_axis = np.tile(np.cross(hand_axis, [0.3, 0.4, 0.5]), (50, 1))
+        palm_axis /= np.linalg.norm(palm_axis, axis=1, keepdims=True)
+        R = palm_rotations(a, aligning_roll(a, palm_axis, target, hand_axis), hand_axis)
+        got = np.einsum("bij,bj->bi", R, palm_axis)
+        want = target - np.sum(target * a, axis=1, keepdims=True) * a
+        want /= np.linalg.norm(want, axis=1, keepdims=True)
+        np.testing.assert_allclose(got, want, atol=1e-9)
+
+
+def test_free_directions_never_rise_against_the_table_and_fill_the_half_space():
+    up = np.tile(np.array([0.0, 0.6, 0.8]), (4000, 1))
+    d = free_directions(np.random.default_rng(1), up)
+    h = d @ up[0]
+    assert (h <= 1e-12).all()
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0)
+    # uniform on the half-sphere: the height is uniform in [-1, 0]
+    assert abs(np.mean(h) + 0.5) < 0.03
+
+
+def test_each_family_gives_the_grasps_it_promises(hands, bottle):
+    df, summary = sample_candidates(hands["barrett"], bottle, 60, seed=11, max_attempts=2000)
+    assert set(df["family"]) == set(FAMILIES)
+    power = df[df["family"] == "power"]
+    assert all("palm" in list(links) for links in power["contact_links"])  # power: the palm takes part
+    precision = df[df["family"] == "precision"]
+    assert not any("palm" in list(links) for links in precision["contact_links"])  # backed off >= 2 mm
+    # per-family rows add up to the totals, attempts and every reason
+    tot = summary[summary["family"] == "all"].set_index("reason")["count"]
+    per = summary[~summary["family"].isin(["all"])].groupby("reason")["count"].sum()
+    for reason, n in per.items():
+        assert n == tot[reason], reason
+    assert tot["accepted"] == len(df)
+
+
+def test_the_jaws_antipodal_candidates_are_antipodal(hands, bottle):
+    df, _ = sample_candidates(hands["parallel_jaw"], bottle, 40, seed=5, max_attempts=2000,
+                              families={"antipodal": 1.0})
+    assert len(df) == 40 and (df["family"] == "antipodal").all()
+    angles = [antipodal_angle(p, n, k) for p, n, k in zip(df.contact_points, df.contact_normals, df.n_contacts)]
+    assert np.nanmedian(angles) <= math.degrees(math.atan(0.5))
+
+
+def test_a_family_the_config_asks_of_a_hand_that_cannot_do_it_is_refused(hands, bottle, tmp_path):
+    with pytest.raises(InputError) as err:
+        CandidateSampler(hands["barrett"], bottle, SamplerParams(families={"pinch": 1.0}))
+    assert err.value.key == "candidates.families.pinch"
+    # a one-finger gripper: no antipodal family
+    (tmp_path / "g.urdf").write_text(textwrap.dedent("""\
+        <?xml version="1.0"?>
+        <robot name="g">
+          <link name="base"><collision><geometry><box size="0.08 0.04 0.02"/></geometry></collision></link>
+          <link name="f"><collision><origin xyz="0 0 0.02"/><geometry><box size="0.01 0.02 0.04"/></geometry></collision></link>
+          <joint name="j" type="prismatic"><parent link="base"/><child link="f"/><axis xyz="1 0 0"/>
+            <limit lower="0" upper="0.04" effort="20" velocity="0.1"/></joint>
+        </robot>"""))
+    (tmp_path / "g.yaml").write_text(textwrap.dedent("""\
+        name: g
+        urdf: g.urdf
+        palm_link: base
+        closing: {strategy: parallel_jaw}
+        dofs: {grip: {role: close, joints: {j: [1.0, 0.0]}, open_mm: 40, close_direction: -1, max_effort: 20}}
+        fingers: {f: {dof: grip, joints: [j], links: [f]}}
+        contact_links: [base, f]
+        families: {antipodal: {share: 1.0}}
+        """))
+    with pytest.raises(InputError) as err:
+        load_hand(tmp_path / "g.yaml")
+    assert err.value.key == "families.antipodal" and Path(err.value.path).name == "g.yaml"
+    assert "two opposed fingers" in str(err.value)
+
+
+def test_a_real_scan_from_pybullet_data_gets_candidates_of_every_family(hands):
+    """The Stanford bunny pybullet ships (a real scan, file units ~2): scaled to 12 cm."""
+    pybullet_data = pytest.importorskip("pybullet_data")
+    mesh = load_mesh(Path(pybullet_data.getDataPath()) / "bunny.obj")
+    mesh.apply_scale(0.06)
+    bunny = _object(mesh, "bunny")
+    df, summary = sample_candidates(hands["barrett"], bunny, 30, seed=2, max_attempts=3000)
+    assert len(df) == 30
+    assert set(df["family"]) == set(FAMILIES)
+    s = summary[summary["family"] == "all"].set_index("reason")["count"]
+    assert s["accepted"] == 30 and s["attempts"] <= 3000
+    # every family's draws come from the table's free side: the open hand clears the table in a pose
+    assert df["n_feasible"].min() >= 1
+    assert all("palm" in list(links) for links in df.loc[df["family"] == "power", "contact_links"])
