@@ -38,6 +38,9 @@ def synthetic_tables(
     metrics["epsilon_norm"] = rng.uniform(0.0, 1.0, n_grasps)
     metrics["force_closure"] = rng.uniform(size=n_grasps) < 0.7
     metrics["n_contacts"] = rng.integers(2, 7, n_grasps)
+    metrics["family"] = rng.choice(["power", "precision", "antipodal"], n_grasps)
+    for f in ("power", "precision", "antipodal"):
+        metrics[f"family_{f}"] = (metrics["family"] == f).astype(np.int64)
     p = 1.0 / (1.0 + np.exp(-sharpness * (q[:, 0] + q[:, 5] - 1.0)))
     rows = []
     for i, gid in enumerate(ids):

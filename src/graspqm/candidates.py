@@ -102,6 +102,10 @@ class SamplerParams:
     pair_depth_tol : float
         Antipodal: a touch this much (m) before the fingertip pads reach the pair still
         counts; earlier, the attempt is rejected (``family_not_met``).
+    table_stops_fingers : bool
+        While closing, a finger link stops at the table of the pose the attempt was drawn
+        for, as at the object (the physics' fingers stall there); off: only the object stops
+        them and a finger that would pass under the table makes the pose infeasible.
     free_redraws : int
         A line on which the open hand meets the table in every stable pose, or misses the
         object, is drawn again (same family) up to this many times before it counts as an
@@ -143,6 +147,7 @@ class SamplerParams:
     pair_approach_spread_deg: float = 60.0
     pair_margin: float = 0.01
     free_redraws: int = 8
+    table_stops_fingers: bool = True
     sphere_offset: float = 0.3
     touch_tol: float = TOUCH_TOL
     contact_tol: float = 1e-3
@@ -553,7 +558,8 @@ class CandidateSampler:
         # Exact pre-approach feasibility: the lines on which no grasp position can let the open
         # hand clear the table in any stable pose need no approach; the others stop their approach
         # once past the last position that could.
-        cap = (self._feasible_cap(V, R, x0, draw, s0, first) if self.params.require_feasible
+        # an antipodal grasp may lie before any first touch (the pads straddle the pair untouched)
+        cap = (self._feasible_cap(V, R, x0, draw, s0, np.fmin(first, stop)) if self.params.require_feasible
                else np.full(len(R), np.inf))
         return dict(R=R, q_open=q_open, frames=frames, x0=x0, s0=s0, travel=travel, stop=stop, paired=paired,
                     enter=enter, leave=leave, missed=missed, cap=cap)
@@ -598,21 +604,28 @@ class CandidateSampler:
         outcome[missed] = "missed_object"
         outcome[(cap < 0) & ~missed] = "infeasible_in_every_pose"
         hit = np.full(nb, np.nan)
+        blocked = np.zeros(nb, dtype=bool)
         for b in np.flatnonzero((cap >= 0) & ~missed):
-            beyond = min(cap[b], stop[b]) if paired[b] else cap[b]
+            # antipodal: up to the pair whatever the cap, so that which reason rejects an attempt does
+            # not depend on the bound (blocked before the pair first, then the table)
+            beyond = stop[b] if paired[b] else cap[b]
             t = self._approach(R[b], x0[b], travel[b], frames, b, beyond=beyond, window=(enter[b], leave[b]))
-            if paired[b] and (t is None or t == np.inf) and stop[b] <= cap[b]:
-                hit[b] = stop[b]  # clear all the way to the pair: the pads are on it
+            if paired[b] and (t is None or t == np.inf or t >= stop[b] - p.pair_depth_tol):
+                if min(stop[b], t if t is not None else np.inf) > cap[b]:
+                    outcome[b] = "infeasible_in_every_pose"  # the grasp lies past the last feasible position
+                else:
+                    hit[b] = min(stop[b], t if t is not None else np.inf)  # the pads on the pair, or a touch just short
             elif t == np.inf:
                 outcome[b] = "infeasible_in_every_pose"  # no touch before the last feasible grasp position
             elif t is None:
                 outcome[b] = "missed_object"
             elif t <= 0.0:
                 outcome[b] = "approach_collision"
-            elif paired[b] and t < stop[b] - p.pair_depth_tol:
-                outcome[b] = "family_not_met"  # blocked before the fingertips reach the pair
             else:
-                hit[b] = min(t, stop[b]) if paired[b] else t
+                hit[b] = t
+                # antipodal and blocked before the fingertips reach the pair: rejected after the
+                # feasibility check, so that the reason does not depend on the pre-approach bound
+                blocked[b] = paired[b]
         idx = np.flatnonzero(np.isfinite(hit))
         if idx.size == 0:
             return [], outcome
@@ -628,6 +641,11 @@ class CandidateSampler:
             idx, x_grasp, T_op = idx[reachable], x_grasp[reachable], T_op[reachable]
             if idx.size == 0:
                 return [], outcome
+        stopped = blocked[idx]
+        outcome[idx[stopped]] = "family_not_met"
+        idx, x_grasp, T_op = idx[~stopped], x_grasp[~stopped], T_op[~stopped]
+        if idx.size == 0:
+            return [], outcome
         # Closing cannot make contacts with links that cannot reach the object: with fewer
         # than two such links the candidate is rejected before closing (exact, see
         # ClosingStrategy.reachable; it only saves the closing of hopeless candidates).
@@ -638,7 +656,7 @@ class CandidateSampler:
         idx, x_grasp, T_op, reach = idx[~few0], x_grasp[~few0], T_op[~few0], reach[~few0]
         if idx.size == 0:
             return [], outcome
-        res = self.grasp(T_op, q_open[idx], reach)
+        res = self.grasp(T_op, q_open[idx], reach, draw.pose[idx] if p.table_stops_fingers else None)
         q_final, contacts = res.q_final, res.contacts
         n_c = np.array([len(c[2]) for c in contacts])
         bad = res.penetrating
@@ -743,7 +761,18 @@ class CandidateSampler:
         count[rows] -= (maybe & ~near)[rows].sum(axis=1)
         return count, reach
 
-    def grasp(self, T_op: np.ndarray, q_open: np.ndarray, reach: np.ndarray | None = None) -> "GraspResult":
+    def tables(self, T_op: np.ndarray, pose: np.ndarray) -> np.ndarray | None:
+        """The table of stable pose index ``pose`` (k,) in each palm frame: (k, 4) ``(n, d)``, height
+        ``n . x + d`` above the table clearance; None without stable poses."""
+        if not self.poses:
+            return None
+        P = np.array([T[2] for T in self.poses])[np.asarray(pose, dtype=int)]  # (k, 4): up and offset, object frame
+        n = np.einsum("kji,kj->ki", T_op[:, :3, :3], P[:, :3])
+        d = np.einsum("kj,kj->k", T_op[:, :3, 3], P[:, :3]) + P[:, 3] - self.params.table_clearance
+        return np.column_stack([n, d])
+
+    def grasp(self, T_op: np.ndarray, q_open: np.ndarray, reach: np.ndarray | None = None,
+              pose: np.ndarray | None = None) -> "GraspResult":
         """Close the hand at given palm poses and read the contacts (no approach, no sampling).
 
         Parameters
@@ -754,6 +783,9 @@ class CandidateSampler:
             Joint values before closing.
         reach : (k, links) bool, optional
             Which finger links can reach the object (see ClosingStrategy.close).
+        pose : (k,) int, optional
+            Index of the stable pose whose table stops the fingers while closing (the one the
+            attempt's approach was drawn for); none: only the object stops them.
 
         Returns
         -------
@@ -763,7 +795,8 @@ class CandidateSampler:
         T_op = np.asarray(T_op, dtype=float).reshape(-1, 4, 4)
         k = len(T_op)
         T_po = _inverse(T_op)
-        closed = self.strategy.close(q_open, T_po, self.collider, reach)
+        tables = None if pose is None else self.tables(T_op, pose)
+        closed = self.strategy.close(q_open, T_po, self.collider, reach, tables)
         frames_f = fk(self.hand, closed.q)
         # Penetration, checked afresh at the final configuration: fcl's depth where a
         # link crosses the surface, and an inside test for a link wholly inside.

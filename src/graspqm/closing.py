@@ -367,7 +367,7 @@ class ClosingStrategy:
                      np.array([t == "prismatic" for t in types]))
 
     def close(self, q_open: np.ndarray, object_poses: np.ndarray, collider: ObjectCollider,
-              reach: np.ndarray | None = None) -> ClosingResult:
+              reach: np.ndarray | None = None, tables: np.ndarray | None = None) -> ClosingResult:
         """Close every finger of g candidates.
 
         Parameters
@@ -381,6 +381,11 @@ class ClosingStrategy:
             :meth:`reachable` (with a tolerance of at least ``tol``): a link that cannot
             come within it of the object can neither touch nor limit a step, so it is not
             measured.
+        tables : (g, 4) float, optional
+            The table of each candidate in the palm frame, ``(n, d)`` with height
+            ``n . x + d`` (n unit, up): a link stops where its lowest hull vertex comes
+            within ``tol`` of the table, as at the object (the physics' fingers stall on the
+            table). Every link is measured against it, whatever ``reach`` says.
 
         Returns
         -------
@@ -410,7 +415,8 @@ class ClosingStrategy:
                 for f, ch in enumerate(self.chains):
                     if active[f][c].any():
                         self._advance(c, f, ch, r, frames, q, active, touched, offsets, saved, collider,
-                                      reach[c, offsets[f]:offsets[f + 1]])
+                                      reach[c, offsets[f]:offsets[f + 1]],
+                                      None if tables is None else tables[c])
         return ClosingResult(q, iterations, touched)
 
     def _plan(self, f: int, ch: Chain, act: np.ndarray) -> _StepPlan:
@@ -425,7 +431,8 @@ class ClosingStrategy:
                 [np.flatnonzero(act & ch.moves[k]).tolist() for k in range(len(ch.links))])
         return plan
 
-    def _advance(self, c, f, ch, r, frames, q, active, touched, offsets, saved, collider, reach) -> None:
+    def _advance(self, c, f, ch, r, frames, q, active, touched, offsets, saved, collider, reach,
+                 table=None) -> None:
         """One round for finger ``f`` of candidate ``c``: measure (the links in ``reach``),
         detect touches, step. Scalar Python on purpose: a finger has two or three joints
         and links, where numpy's per-call cost would dominate."""
@@ -435,12 +442,28 @@ class ClosingStrategy:
         dist = np.full(n_l, np.inf)
         normal_speed = np.zeros(n_l)  # speed of each link's nearest point toward the object
         for k in plan.links:
-            if not reach[k]:
-                continue
             geo = self.geometry.get(ch.links[k])
             if geo is None:
                 continue
-            geo.set_transform(frames[ch.links[k]][r])
+            F = frames[ch.links[k]][r]
+            if table is not None:
+                # the table: the lowest hull vertex's height; a guess that went under it is undone
+                V = geo.vertices @ F[:3, :3].T + F[:3, 3]
+                h = V @ table[:3] + table[3]
+                low = int(np.argmin(h))
+                if h[low] < 0.0 and (c, f) in saved:
+                    q[c, ch.q_index], dist = saved.pop((c, f))
+                    self._step(c, f, ch, q, act, dist, None, active)
+                    return
+                dist[k] = max(float(h[low]), 0.0)
+                normal_speed[k] = -float(table[:3] @ self._point_velocity(ch, now.movers[k], V[low], frames, r))
+            if not reach[k]:
+                if dist[k] <= self.tol:
+                    touched[c, offsets[f] + k] = True
+                    act = self.on_touch(ch, k, act)
+                    now = self._plan(f, ch, act)
+                continue
+            geo.set_transform(F)
             prox = collider.distance(geo, coarse=True)
             if prox.colliding:
                 key = (c, f)
@@ -451,7 +474,7 @@ class ClosingStrategy:
                     self._step(c, f, ch, q, act, dist, None, active)
                     return
                 dist[k] = 0.0  # cannot happen from a conservative state; stop the link here
-            else:
+            elif prox.distance < dist[k]:
                 dist[k] = prox.distance
                 if prox.distance > 0 and np.all(np.isfinite(prox.link_point)):
                     n = (prox.point - prox.link_point) / prox.distance

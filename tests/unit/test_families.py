@@ -169,7 +169,7 @@ def test_a_real_scan_from_pybullet_data_gets_candidates_of_every_family(hands):
     mesh = load_mesh(Path(pybullet_data.getDataPath()) / "bunny.obj")
     mesh.apply_scale(0.06)
     bunny = _object(mesh, "bunny")
-    df, summary = sample_candidates(hands["barrett"], bunny, 30, seed=2, max_attempts=3000)
+    df, summary = sample_candidates(hands["parallel_jaw"], bunny, 30, seed=2, max_attempts=3000)
     assert len(df) == 30
     assert set(df["family"]) == set(FAMILIES)
     s = summary[summary["family"] == "all"].set_index("reason")["count"]

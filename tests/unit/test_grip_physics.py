@@ -126,7 +126,8 @@ def _phase_log(world, joints):
 
 
 def _fingertip_candidates(hand, obj, tips, n=40):
-    cands, _ = sample_candidates(hand, obj, n_accepted=n, seed=3)
+    # the precision family's fingertip grasps (closed from the open hand, the case these tests check by hand)
+    cands, _ = sample_candidates(hand, obj, n_accepted=n, seed=3, families={"precision": 1.0})
     keep = [set(links) <= set(tips) and len(links) >= 2 for links in cands["contact_links"]]
     return cands[np.array(keep) & cands["feasible"].map(lambda f: bool(f[0])).to_numpy()]
 
