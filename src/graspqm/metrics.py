@@ -604,8 +604,12 @@ def candidate_metrics(candidates: pd.DataFrame, properties, hand, *, mu=0.5, con
     return df
 
 
-def run_compute_metrics(candidates_path, object_dir, sidecar, out_path, *, params=None, log=None) -> pd.DataFrame:
-    """Workflow entry: ``results/{hand}/{object}/metrics.parquet`` from the candidates."""
+def run_compute_metrics(candidates_path, object_files, sidecar, out_path, *, params=None, log=None) -> pd.DataFrame:
+    """Workflow entry: ``results/{hand}/{object}/metrics.parquet`` from the candidates.
+
+    ``object_files`` is an :class:`graspqm.objects.ObjectFiles` (the rule's declared inputs)
+    or a stage folder ``results/objects/{object}/``.
+    """
     from .hands import load_hand
     from .io import write_parquet
     from .objects import load_object
@@ -617,7 +621,7 @@ def run_compute_metrics(candidates_path, object_dir, sidecar, out_path, *, param
         raise InputError(None, f"unknown key(s) {sorted(unknown)}", key="metrics")
     t0 = time.perf_counter()
     candidates = read_parquet(candidates_path)
-    obj = load_object(object_dir)
+    obj = load_object(object_files)
     hand = load_hand(sidecar)
     df = candidate_metrics(candidates, obj.properties, hand, **params)
     seconds = time.perf_counter() - t0

@@ -1229,10 +1229,42 @@ class ObjectModel:
         return self._parts
 
 
-def load_object(directory: str | os.PathLike) -> ObjectModel:
-    """Read ``mesh.obj``, ``convex_parts.obj`` and ``properties.json`` from a stage folder."""
-    d = Path(directory)
-    props_path, mesh_path, convex_path = d / PROPERTIES_FILE, d / MESH_FILE, d / CONVEX_FILE
+@dataclass(frozen=True)
+class ObjectFiles:
+    """The three files of a prepared object, named one by one.
+
+    A workflow stage passes these (its declared rule inputs) instead of the stage
+    folder, so that it reads only the files it was given.
+    """
+
+    properties: Path
+    mesh: Path
+    convex: Path
+
+    def __post_init__(self):
+        for name in ("properties", "mesh", "convex"):
+            object.__setattr__(self, name, Path(getattr(self, name)))
+
+    @classmethod
+    def in_folder(cls, directory: str | os.PathLike) -> "ObjectFiles":
+        """The files under their usual names in a stage folder ``results/objects/{object}/``."""
+        d = Path(directory)
+        return cls(properties=d / PROPERTIES_FILE, mesh=d / MESH_FILE, convex=d / CONVEX_FILE)
+
+    @property
+    def folder_name(self) -> str:
+        """Name of the folder holding ``properties.json``: the object's name in the workflow's layout."""
+        return self.properties.parent.name
+
+
+def load_object(source: str | os.PathLike | ObjectFiles) -> ObjectModel:
+    """Read ``mesh.obj``, ``convex_parts.obj`` and ``properties.json``.
+
+    ``source`` is either a stage folder (the files under their usual names in it) or an
+    :class:`ObjectFiles` naming each file.
+    """
+    files = source if isinstance(source, ObjectFiles) else ObjectFiles.in_folder(source)
+    props_path, mesh_path, convex_path = files.properties, files.mesh, files.convex
     try:
         props = ObjectProperties.from_dict(read_json(props_path))
     except (TypeError, KeyError, AttributeError) as e:

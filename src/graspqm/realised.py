@@ -148,14 +148,18 @@ def realised_metrics(executions: pd.DataFrame, candidates: pd.DataFrame, propert
     return pd.concat([out.reset_index(drop=True), metrics], axis=1)
 
 
-def run_compute_realised_metrics(executions_path, candidates_path, object_dir, sidecar, out_path, *, params=None,
+def run_compute_realised_metrics(executions_path, candidates_path, object_files, sidecar, out_path, *, params=None,
                                  log: logging.Logger | None = None) -> pd.DataFrame:
-    """Workflow entry: ``results/{hand}/{object}/metrics_realised.parquet``."""
+    """Workflow entry: ``results/{hand}/{object}/metrics_realised.parquet``.
+
+    ``object_files`` is an :class:`graspqm.objects.ObjectFiles` (the rule's declared inputs)
+    or a stage folder ``results/objects/{object}/``.
+    """
     log = log or logging.getLogger(__name__)
     t0 = time.perf_counter()
     executions = read_parquet(executions_path)
     candidates = read_parquet(candidates_path)
-    df = realised_metrics(executions, candidates, load_object(object_dir).properties, load_hand(sidecar),
+    df = realised_metrics(executions, candidates, load_object(object_files).properties, load_hand(sidecar),
                           **dict(params or {}))
     n_nominal = int((executions["nominal"] & (executions["outcome"] != "excluded")).sum())
     log.info("%d nominal non-excluded executions -> %d realised grasps in %.2f s; %d follow the plan within "

@@ -34,6 +34,7 @@ from scipy.spatial.transform import Rotation
 
 from .errors import InputError
 from .io import atomic_path, read_parquet
+from .objects import ObjectFiles
 from .report import CATEGORIES, CATEGORY_COLOURS, hex_to_rgb
 
 log = logging.getLogger(__name__)
@@ -543,7 +544,7 @@ def _scratch_dir() -> Iterator[Path]:
 
 
 def render_hand_examples(hand_sidecar: str | os.PathLike, candidates: Sequence[str | os.PathLike],
-                         object_dirs: Sequence[str | os.PathLike], datasets: Sequence[str | os.PathLike],
+                         objects: Sequence[str | os.PathLike | ObjectFiles], datasets: Sequence[str | os.PathLike],
                          out_dir: str | os.PathLike, sheet: str | os.PathLike | None = None,
                          n_per_category: int = 2, seed: int = 0, size: int = 320,
                          gif: str | os.PathLike | None = None, frames_dir: str | os.PathLike | None = None,
@@ -557,7 +558,9 @@ def render_hand_examples(hand_sidecar: str | os.PathLike, candidates: Sequence[s
     ----------
     hand_sidecar : path of the hand's ``hand.yaml``
     candidates : paths of ``results/{hand}/{object}/candidates.parquet``
-    object_dirs : paths of ``results/objects/{object}/`` or of a file in it (folder name = object name)
+    objects : each object's files (:class:`graspqm.objects.ObjectFiles`, as the workflow passes its
+        declared inputs), or the path of ``results/objects/{object}/`` or of a file in it (all three
+        files read from that folder); the folder name of ``properties.json`` is the object's name
     datasets : paths of datasets giving each grasp's category (rows of other hands are ignored)
     out_dir : folder the PNGs go to (replaced as a whole, atomically)
     sheet : path of the contact sheet PNG, or None
@@ -587,10 +590,11 @@ def render_hand_examples(hand_sidecar: str | os.PathLike, candidates: Sequence[s
     wanted = set(examples["object"])
     meshes = {}
     models = {}
-    for d in object_dirs:
-        folder = _object_folder(d)
-        if folder.name in wanted or (gif is not None and folder.name not in models):
-            models[folder.name] = load_object(folder)
+    for o in objects:
+        files = o if isinstance(o, ObjectFiles) else ObjectFiles.in_folder(_object_folder(o))
+        name = files.folder_name
+        if name in wanted or (gif is not None and name not in models):
+            models[name] = load_object(files)
     meshes = {k: m.mesh for k, m in models.items() if k in wanted}
     log.info("%s: rendering %d examples over %d objects", hand.name, len(examples), len(wanted))
     with _atomic_dir(out_dir) as tmp:

@@ -12,7 +12,7 @@ import trimesh
 
 from graspqm import objects
 from graspqm.errors import InputError
-from graspqm.objects import ObjectProperties, load_mesh, load_object, prepare_object, run_prepare_object
+from graspqm.objects import ObjectFiles, ObjectProperties, load_mesh, load_object, prepare_object, run_prepare_object
 from graspqm.standins import make_standin
 
 
@@ -449,6 +449,25 @@ def test_run_prepare_object_writes_what_load_object_reads(tmp_path):
     assert model.mesh.volume == pytest.approx(props.volume, rel=1e-6)
     assert model.properties.variants["light"].friction == 0.7
     assert len(model.convex_parts) == 1 and model.convex_parts[0].volume == pytest.approx(props.volume, rel=1e-6)
+
+
+def test_load_object_reads_the_files_it_is_given_and_nothing_beside_them(tmp_path):
+    src = tmp_path / "toy.stl"
+    _write(trimesh.creation.box((60.0, 40.0, 30.0)), src)
+    out = tmp_path / "objects" / "toy"
+    run_prepare_object(src, out, name="toy", scale=0.001, variants={"light": {"mass": 0.2}})
+    # the three files under other names in three folders: only ObjectFiles can find them
+    files = {}
+    for kind, name in (("properties", "properties.json"), ("mesh", "mesh.obj"), ("convex", "convex_parts.obj")):
+        (tmp_path / kind).mkdir()
+        files[kind] = (out / name).rename(tmp_path / kind / f"toy_{kind}{Path(name).suffix}")
+    model = load_object(ObjectFiles(**files))
+    assert model.name == "toy" and model.convex_path == files["convex"]
+    assert len(model.convex_parts) == 1
+    assert ObjectFiles.in_folder(out) == ObjectFiles(out / "properties.json", out / "mesh.obj", out / "convex_parts.obj")
+    assert ObjectFiles.in_folder(out).folder_name == "toy"
+    with pytest.raises(InputError, match="mesh file not found"):
+        load_object(ObjectFiles(files["properties"], tmp_path / "nowhere.obj", files["convex"]))
 
 
 def test_load_object_names_the_missing_file(tmp_path):

@@ -275,6 +275,7 @@ def test_render_grasps_script_writes_its_outputs(stage_files, tmp_path):
     sm = type("Snakemake", (), {})()
     sm.input = Namedlist(fromdict={"sidecar": str(HANDS_DIR / "barrett" / "hand.yaml"),
                                    "candidates": [str(cands_file)], "objects": [str(obj_dir / "properties.json")],
+                                   "meshes": [str(obj_dir / "mesh.obj")], "convex": [str(obj_dir / "convex_parts.obj")],
                                    "datasets": [str(ds_file)]})
     sm.output = Namedlist(fromdict={"examples": str(tmp_path / "ex"), "sheet": str(tmp_path / "sheet.png")})
     sm.params = Namedlist(fromdict={"n_per_category": 1, "seed": 0, "size": 96})

@@ -4,6 +4,7 @@
 rule sample_candidates:
     input:
         sidecar=hand_sidecar,
+        hand_files=hand_files,  # the URDF and meshes load_hand reads beside the sidecar
         hand="results/hands/{hand}/hand.json",
         properties="results/objects/{object}/properties.json",
         mesh="results/objects/{object}/mesh.obj",

@@ -122,6 +122,12 @@ def candidates_of(hand):
     return canonical({**config["candidates"], **config["hands"][hand]["candidates"]})
 
 
+def hand_object_files(name):
+    """Input function: the prepared-object file ``name`` (properties.json, mesh.obj or convex_parts.obj)
+    of every object the hand is tried on, in config order (one order for the three)."""
+    return lambda wildcards: expand("results/objects/{object}/" + name, object=objects_of(wildcards.hand))
+
+
 def candidate_params(wildcards):
     return candidates_of(wildcards.hand)
 

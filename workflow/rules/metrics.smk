@@ -11,7 +11,10 @@ rule compute_metrics:
     input:
         candidates="results/{hand}/{object}/candidates.parquet",
         properties="results/objects/{object}/properties.json",
+        mesh="results/objects/{object}/mesh.obj",
+        convex="results/objects/{object}/convex_parts.obj",
         sidecar=hand_sidecar,
+        hand_files=hand_files,  # the URDF and meshes load_hand reads beside the sidecar
         hand="results/hands/{hand}/hand.json",
     output:
         "results/{hand}/{object}/metrics.parquet",
@@ -61,7 +64,9 @@ rule compute_realised_metrics:
         candidates="results/{hand}/{object}/candidates.parquet",
         properties="results/objects/{object}/properties.json",
         mesh="results/objects/{object}/mesh.obj",
+        convex="results/objects/{object}/convex_parts.obj",
         sidecar=hand_sidecar,
+        hand_files=hand_files,  # the URDF and meshes load_hand reads beside the sidecar
         hand="results/hands/{hand}/hand.json",
     output:
         "results/{hand}/{object}/metrics_realised.parquet",

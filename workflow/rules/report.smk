@@ -38,8 +38,11 @@ rule plot_figures:
 rule render_grasps:
     input:
         sidecar=hand_sidecar,
+        hand_files=hand_files,  # the URDF and meshes load_hand reads beside the sidecar
         candidates=lambda wc: expand("results/{hand}/{object}/candidates.parquet", hand=wc.hand, object=objects_of(wc.hand)),
-        objects=lambda wc: expand("results/objects/{object}/properties.json", object=objects_of(wc.hand)),
+        objects=hand_object_files("properties.json"),
+        meshes=hand_object_files("mesh.obj"),
+        convex=hand_object_files("convex_parts.obj"),
         datasets="results/datasets/{hand}.parquet",
     output:
         examples=directory("results/figures/grasps/{hand}"),

@@ -8,9 +8,11 @@ localrules:
 rule simulate_shard:
     input:
         candidates="results/{hand}/{object}/candidates.parquet",
-        obj="results/objects/{object}/properties.json",
+        properties="results/objects/{object}/properties.json",
+        mesh="results/objects/{object}/mesh.obj",
         convex="results/objects/{object}/convex_parts.obj",
         sidecar=hand_sidecar,
+        hand_files=hand_files,  # the URDF and meshes load_hand reads beside the sidecar
         hand="results/hands/{hand}/hand.json",
     output:
         "results/{hand}/{object}/executions/{shard}-of-{n}.parquet",

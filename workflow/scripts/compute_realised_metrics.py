@@ -1,15 +1,14 @@
 """The seven metrics of the grasps the physics realised (nominal executions) of one hand x object."""
 
-from pathlib import Path
-
 from graspqm.logs import setup_logging
+from graspqm.objects import ObjectFiles
 from graspqm.realised import run_compute_realised_metrics
 
 log = setup_logging(snakemake.log[0])  # noqa: F821 (snakemake injects the object)
 run_compute_realised_metrics(
     snakemake.input.executions,  # noqa: F821
     snakemake.input.candidates,  # noqa: F821
-    Path(snakemake.input.properties).parent,  # noqa: F821
+    ObjectFiles(snakemake.input.properties, snakemake.input.mesh, snakemake.input.convex),  # noqa: F821
     snakemake.input.sidecar,  # noqa: F821
     snakemake.output[0],  # noqa: F821
     params=snakemake.params.metrics,  # noqa: F821

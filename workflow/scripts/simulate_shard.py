@@ -1,14 +1,13 @@
 """Execute one shard of a hand x object's candidates in pybullet (results/{hand}/{object}/executions/{k}-of-{n}.parquet)."""
 
-from pathlib import Path
-
 from graspqm.logs import setup_logging
+from graspqm.objects import ObjectFiles
 from graspqm.simulation.shard import run_simulate_shard
 
 log = setup_logging(snakemake.log[0])  # noqa: F821 (snakemake injects the object)
 run_simulate_shard(
     snakemake.input.candidates,  # noqa: F821
-    Path(snakemake.input.obj).parent,  # noqa: F821 (results/objects/{object}/properties.json)
+    ObjectFiles(snakemake.input.properties, snakemake.input.mesh, snakemake.input.convex),  # noqa: F821
     snakemake.input.sidecar,  # noqa: F821
     snakemake.output[0],  # noqa: F821
     variants=snakemake.params.variants,  # noqa: F821
