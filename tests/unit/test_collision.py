@@ -42,11 +42,14 @@ def test_coarse_distance_never_exceeds_the_exact_one():
     col = ObjectCollider(trimesh.creation.annulus(r_min=0.03, r_max=0.05, height=0.04))
     link = LinkGeometry.from_mesh("l", trimesh.creation.box(extents=(0.01, 0.01, 0.01)))
     rng = np.random.default_rng(0)
+    checked = 0
     for p in rng.uniform(-0.1, 0.1, (40, 3)):
         link.set_transform(_at(*p))
         exact = col.distance(link)
         if not exact.colliding:
             assert col.distance(link, coarse=True).distance <= exact.distance + 1e-12
+            checked += 1
+    assert checked >= 20  # most samples are clear of the object: the bound was checked, not skipped
 
 
 def test_a_link_wholly_inside_the_object_is_a_collision():

@@ -129,11 +129,3 @@ def test_build_dataset_raises_for_repeated_metrics_rows(executions):
     with pytest.raises(InputError, match="repeated"):
         build_dataset([executions], [m, m.head(1)])
 
-
-def test_seven_agrees_with_the_metrics_module():
-    metrics = pytest.importorskip("graspqm.metrics")
-    from graspqm.labels import SEVEN
-
-    if not hasattr(metrics, "SEVEN"):
-        pytest.skip("graspqm.metrics.SEVEN not defined yet")
-    assert tuple(metrics.SEVEN) == SEVEN

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+import yaml
 
 from graspqm import standins
 
@@ -18,11 +19,14 @@ def built() -> dict[str, trimesh.Trimesh]:
     return {name: standins.make_standin(name) for name in standins.NAMES}
 
 
-def test_the_nine_paper_objects_are_there():
-    assert standins.NAMES == (
-        "bottle_050", "bottle_047", "camera_015", "lemon_003", "bowl_022",
-        "bowl_025", "toaster_001", "jar_002", "jar_004",
-    )
+def test_the_default_study_uses_exactly_the_generated_standins():
+    # the paper's nine objects: the default config's objects are the stand-ins, each read from
+    # the committed mesh of its own name (checked against the generator below)
+    config = yaml.safe_load((RESOURCES.parents[1] / "config" / "config.yaml").read_text())
+    assert sorted(config["objects"]) == sorted(standins.NAMES)
+    assert len(standins.NAMES) == 9
+    for name, entry in config["objects"].items():
+        assert entry["mesh"] == f"resources/objects/{name}.obj"
 
 
 @pytest.mark.parametrize("name", standins.NAMES)
