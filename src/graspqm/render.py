@@ -622,85 +622,6 @@ def render_hand_examples(hand_sidecar: str | os.PathLike, candidates: Sequence[s
 # ----------------------------------------------------------------------------- executions
 
 
-@dataclass
-class SceneState:
-    """One moment of an execution, world (table) frame.
-
-    Attributes
-    ----------
-    palm : (4, 4) float
-        Palm pose.
-    q : (n_q,) float
-        Joint values.
-    obj : (4, 4) float
-        Object frame pose.
-    label : str
-        Phase shown on the frame (approach, close, lift, hold).
-    """
-
-    palm: np.ndarray
-    q: np.ndarray
-    obj: np.ndarray
-    label: str = ""
-
-
-def kinematic_execution(candidate: Mapping, rest: np.ndarray, approach_axis: Sequence[float] = (0.0, 0.0, 1.0),
-                        lift_height: float = 0.15, n_approach: int = 6, n_close: int = 6, n_lift: int = 6,
-                        n_hold: int = 3) -> list[SceneState]:
-    """A nominal execution of a candidate, without physics: approach, close, lift, hold.
-
-    The hand moves from the pre-grasp (``standoff`` back along the approach) to the
-    grasp pose with ``q_open``, closes to ``q_final``, then lifts ``lift_height`` with
-    the object held rigidly and holds. It shows the protocol, not an outcome: feed
-    :func:`render_execution_frames` states recorded by the simulation to show one.
-
-    Parameters
-    ----------
-    candidate : mapping
-        A candidates row (pose columns, ``standoff``, ``q_open``, ``q_final``).
-    rest : (4, 4) float
-        Object frame -> table frame (a stable pose's ``transform``).
-    approach_axis : (3,) float
-        The hand's approach axis in the palm frame.
-    lift_height : float
-        m.
-    n_approach, n_close, n_lift, n_hold : int
-        Frames per phase.
-    """
-    for col in ("standoff", "q_open", "q_final"):
-        if col not in candidate:
-            raise InputError("candidates", f"missing column {col!r}", key=col)
-    rest = np.asarray(rest, dtype=float)
-    grasp = rest @ candidate_pose(candidate)
-    a = np.asarray(approach_axis, dtype=float)
-    a = a / np.linalg.norm(a)
-    q_open = np.asarray(candidate["q_open"], dtype=float)
-    q_final = np.asarray(candidate["q_final"], dtype=float)
-    standoff = float(candidate["standoff"])
-    states = []
-
-    def back(T, s):  # the palm moved s m back along its approach axis
-        M = np.eye(4)
-        M[:3, 3] = -s * a
-        return T @ M
-
-    def up(T, h):
-        M = np.eye(4)
-        M[2, 3] = h
-        return M @ T
-
-    for t in np.linspace(0, 1, max(n_approach, 1)):
-        states.append(SceneState(back(grasp, standoff * (1 - t)), q_open, rest, "approach"))
-    for t in np.linspace(0, 1, max(n_close, 1))[1:]:
-        states.append(SceneState(grasp, (1 - t) * q_open + t * q_final, rest, "close"))
-    for t in np.linspace(0, 1, max(n_lift, 1))[1:]:
-        h = lift_height * t
-        states.append(SceneState(up(grasp, h), q_final, up(rest, h), "lift"))
-    for _ in range(n_hold):
-        states.append(SceneState(up(grasp, lift_height), q_final, up(rest, lift_height), "hold"))
-    return states
-
-
 def _caption(rgb: np.ndarray, text: str) -> np.ndarray:
     """Write ``text`` in the top-left corner of an image (PIL's default font)."""
     from PIL import Image, ImageDraw
@@ -710,66 +631,6 @@ def _caption(rgb: np.ndarray, text: str) -> np.ndarray:
     im = Image.fromarray(rgb)
     ImageDraw.Draw(im).text((8, 6), text, fill=(30, 30, 30))
     return np.asarray(im)
-
-
-def render_execution_frames(states: Sequence[SceneState], hand, mesh, out_dir: str | os.PathLike,
-                            gif: str | os.PathLike | None = None, category: str | None = None,
-                            camera: Camera | None = None, size: int = 360, duration_ms: int = 120,
-                            captions: bool = True) -> list[Path]:
-    """Render a sequence of states as ``out_dir/frame_000.png``... and optionally an animated GIF.
-
-    Parameters
-    ----------
-    states : sequence of SceneState
-        World-frame hand and object poses (:func:`kinematic_execution`, or recorded
-        by the simulation).
-    hand : graspqm.hands.HandModel
-    mesh : trimesh.Trimesh
-        The object in its frame.
-    out_dir : path
-    gif : path or None
-    category : str or None
-        Colour the hand by category (else the URDF's own colours).
-    camera : Camera or None
-        Fixed camera; by default one framing every state, looking from the side, slightly down.
-    size : int
-        Square frame side, pixels.
-    duration_ms : int
-        GIF frame time.
-    captions : bool
-        Write each state's ``label`` on its frame.
-
-    Returns
-    -------
-    list of Path
-        The PNG frames, in order.
-    """
-    if not states:
-        raise ValueError("render_execution_frames needs at least one state")
-    out_dir = Path(out_dir)
-    if camera is None:
-        verts = np.asarray(mesh.vertices, dtype=float)
-        pts = [hand_points(hand, np.stack([s.palm for s in states]), np.stack([s.q for s in states]))]
-        pts += [verts @ s.obj[:3, :3].T + s.obj[:3, 3] for s in (states[0], states[-1])]
-        pts = np.concatenate(pts)
-        # a point on the table under the object, so that the table top shows in the frame
-        pts = np.vstack([pts, [states[0].obj[0, 3], states[0].obj[1, 3], 0.0]])
-        camera = Camera.fit(pts, direction=(0.9, -1.0, 0.8), up=(0, 0, 1))
-    frames, paths = [], []
-    with contextlib.closing(GraspScene(hand, mesh, table=True)) as scene:
-        if category is not None:
-            scene.colour_hand(category_rgba(category))
-        for k, s in enumerate(states):
-            scene.set_object_pose(s.obj)
-            scene.set_hand(s.palm, s.q)
-            rgb = scene.render(camera, size, size).rgb
-            if captions:
-                rgb = _caption(rgb, s.label)
-            frames.append(rgb)
-            paths.append(save_png(rgb, out_dir / f"frame_{k:03d}.png"))
-    if gif is not None:
-        save_gif(frames, gif, duration_ms=duration_ms)
-    return paths
 
 
 class FrameRecorder:
@@ -807,9 +668,8 @@ class FrameRecorder:
 
 
 def execution_example(hand, obj, candidates: pd.DataFrame, categories: pd.Series | None = None,
-                      category: str = "robust", lift_height: float = 0.15,
-                      seed: int = 0) -> tuple[pd.Series, list[SceneState]]:
-    """Choose a candidate to show executing and make its nominal states.
+                      category: str = "robust", seed: int = 0) -> pd.Series:
+    """Choose a candidate to show executing.
 
     The candidate is a seeded choice among those of ``category`` (any category when
     there is none, or no ``categories``), preferring candidates feasible in some stable
@@ -823,14 +683,13 @@ def execution_example(hand, obj, candidates: pd.DataFrame, categories: pd.Series
         The object's candidates.
     categories : Series, optional
         ``grasp_id`` -> category.
-    category, lift_height, seed
-        Wanted category, lift (m), selection seed.
+    category, seed
+        Wanted category, selection seed.
 
     Returns
     -------
-    row : Series
+    Series
         The candidate (with ``category`` when known).
-    states : list of SceneState
     """
     if candidates.empty:
         raise InputError("candidates", f"no candidates of {obj.name} to show", key="rows")
@@ -849,33 +708,12 @@ def execution_example(hand, obj, candidates: pd.DataFrame, categories: pd.Series
     if feas is not None and len(feas):
         ids = [int(k) for k in np.flatnonzero(np.asarray(feas, dtype=bool)) if int(k) in poses]
         pose_id = ids[0] if ids else pose_id
-    rest = np.asarray(poses[pose_id].transform, dtype=float)
     log.info("%s: execution frames of %s (%s) on %s in stable pose %d", hand.name, row["grasp_id"],
              row.get("category", "uncategorised"), obj.name, pose_id)
-    return row, kinematic_execution(row, rest, hand.approach_axis, lift_height)
-
-
-def render_example_execution(hand_sidecar: str | os.PathLike, candidates: str | os.PathLike,
-                             object_dir: str | os.PathLike, out_dir: str | os.PathLike, gif: str | os.PathLike,
-                             datasets: Sequence[str | os.PathLike] = (), category: str = "robust",
-                             lift_height: float = 0.15, size: int = 360, seed: int = 0) -> list[Path]:
-    """Frames (``out_dir/frame_*.png``) and an animated GIF of the nominal execution of one candidate.
-
-    See :func:`execution_example` for the choice; files as in :func:`render_hand_examples`.
-    """
-    from .hands import load_hand
-    from .objects import load_object
-
-    hand = load_hand(hand_sidecar)
-    obj = load_object(_object_folder(object_dir))
-    cands = read_parquet(candidates)
-    cats = None
-    if datasets:
-        cats = cluster_categories(pd.concat([read_parquet(p) for p in datasets], ignore_index=True))
-    row, states = execution_example(hand, obj, cands, cats, category, lift_height, seed)
-    with _atomic_dir(out_dir) as tmp:
-        return [Path(out_dir) / q.name for q in
-                render_execution_frames(states, hand, obj.mesh, tmp, gif, category=row.get("category"), size=size)]
+    for col in ("standoff", "q_open", "q_final"):
+        if col not in row:
+            raise InputError("candidates", f"missing column {col!r}", key=col)
+    return row
 
 
 def _object_folder(path: str | os.PathLike) -> Path:
@@ -900,7 +738,7 @@ def physics_frames(hand, obj, cands: pd.DataFrame, cats: pd.Series | None, out_d
     from .simulation import Protocol, World
     from .simulation.execute import Trial, execute
 
-    cand, _ = execution_example(hand, obj, cands, cats, category=category, seed=seed)
+    cand = execution_example(hand, obj, cands, cats, category=category, seed=seed)
     feasible = [k for k, f in enumerate(cand["feasible"]) if f] or [0]
     variant = variant or next(iter(obj.properties.variants))
     pr = Protocol.from_dict(dict(protocol or {}))

@@ -155,37 +155,6 @@ def test_candidate_pose_reads_position_and_quaternion(hand):
 # ------------------------------------------------------------------ executions
 
 
-def test_kinematic_execution_goes_through_the_protocol_phases(hand):
-    row = candidate_row(hand, 0)
-    rest = rd.pose_matrix((0.1, 0.2, 0.0), (0, 0, 0, 1))
-    states = rd.kinematic_execution(row, rest, hand.approach_axis, lift_height=0.15,
-                                    n_approach=4, n_close=4, n_lift=4, n_hold=2)
-    labels = [s.label for s in states]
-    assert labels == ["approach"] * 4 + ["close"] * 3 + ["lift"] * 3 + ["hold"] * 2
-    grasp = rest @ rd.candidate_pose(row)
-    # pre-grasp: standoff back along the approach axis (palm +z), fingers open
-    np.testing.assert_allclose(states[0].palm[:3, 3], grasp[:3, 3] - 0.08 * grasp[:3, 2], atol=1e-12)
-    np.testing.assert_allclose(states[0].q, row["q_open"])
-    np.testing.assert_allclose(states[3].palm, grasp, atol=1e-12)
-    np.testing.assert_allclose(states[6].q, row["q_final"])
-    # lift and hold: hand and object up together by the lift height
-    for s in states[-2:]:
-        np.testing.assert_allclose(s.obj[:3, 3] - rest[:3, 3], (0, 0, 0.15), atol=1e-12)
-        np.testing.assert_allclose(np.linalg.inv(s.obj) @ s.palm, np.linalg.inv(rest) @ grasp, atol=1e-12)
-
-
-def test_execution_frames_are_written_as_pngs_and_a_gif(hand, box, tmp_path):
-    row = candidate_row(hand, 0)
-    states = rd.kinematic_execution(row, np.eye(4), hand.approach_axis, 0.1, 3, 3, 3, 1)
-    paths = rd.render_execution_frames(states, hand, box, tmp_path / "frames", tmp_path / "run.gif",
-                                       category="robust", size=120)
-    assert [q.name for q in paths] == [f"frame_{k:03d}.png" for k in range(len(states))]
-    first, last = (np.asarray(Image.open(q).convert("RGB")) for q in (paths[0], paths[-1]))
-    assert first.std() > 5 and np.any(first != last), "frames show the motion"
-    with Image.open(tmp_path / "run.gif") as gif:
-        assert gif.n_frames == len(states)
-
-
 def test_frame_recorder_renders_any_client(hand, box, tmp_path):
     T, q = side_grasp(hand)
     cam = rd.Camera.orbit((0, 0, 0.06), 0.5)
@@ -260,10 +229,6 @@ def test_hand_examples_and_contact_sheet_from_stage_files(stage_files, tmp_path)
     with Image.open(tmp_path / "readme.gif") as gif:
         # PIL merges identical consecutive frames (the hold) into one longer frame
         assert 4 < gif.n_frames <= len(list((tmp_path / "readme_frames").glob("frame_*.png")))
-    frames = rd.render_example_execution(HANDS_DIR / "barrett" / "hand.yaml", cands_file,
-                                         obj_dir, tmp_path / "exec", tmp_path / "exec.gif",
-                                         datasets=[ds_file], size=96)
-    assert len(frames) > 4 and all(f.is_file() for f in frames) and (tmp_path / "exec.gif").is_file()
 
 
 def test_render_grasps_script_writes_its_outputs(stage_files, tmp_path):
