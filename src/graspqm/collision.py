@@ -45,12 +45,17 @@ _CONVEX_RTOL = 1e-3
 _MAX_CONVEX_VERTICES = 64
 
 
-def _bvh(vertices: np.ndarray, faces: np.ndarray) -> fcl.BVHModel:
+def bvh(vertices: np.ndarray, faces: np.ndarray) -> fcl.BVHModel:
+    """An fcl BVH triangle mesh of ``vertices`` (n, 3) and ``faces`` (m, 3)."""
     m = fcl.BVHModel()
     m.beginModel(len(vertices), len(faces))
     m.addSubModel(np.asarray(vertices, dtype=float), np.asarray(faces, dtype=np.int32))
     m.endModel()
     return m
+
+
+#: The old private name, still imported by graspqm.closing; use :func:`bvh`.
+_bvh = bvh
 
 
 def _convex(mesh: trimesh.Trimesh) -> fcl.Convex:
@@ -97,7 +102,7 @@ def _pieces(mesh: trimesh.Trimesh | None) -> list[trimesh.Trimesh]:
 
 
 def _fcl_shape(piece: trimesh.Trimesh) -> fcl.CollisionGeometry:
-    return _convex(piece) if _is_convex(piece) else _bvh(piece.vertices, piece.faces)
+    return _convex(piece) if _is_convex(piece) else bvh(piece.vertices, piece.faces)
 
 
 def enclosing_vertices(vertices: np.ndarray, planes: int = 14, pad: float = 1e-7) -> np.ndarray:
@@ -183,7 +188,7 @@ class LinkGeometry:
         shapes = [_fcl_shape(p) for p in parts]
         objects = [fcl.CollisionObject(s, fcl.Transform()) for s in shapes]
         probes = np.array([p.vertices[0] for p in parts], dtype=float).reshape(-1, 3)
-        meshes = [o if isinstance(s, fcl.BVHModel) else fcl.CollisionObject(_bvh(p.vertices, p.faces), fcl.Transform())
+        meshes = [o if isinstance(s, fcl.BVHModel) else fcl.CollisionObject(bvh(p.vertices, p.faces), fcl.Transform())
                   for s, o, p in zip(shapes, objects, parts)]
         if len(mesh.vertices) >= 4:
             try:
@@ -389,7 +394,7 @@ class ObjectCollider:
     def __init__(self, mesh: trimesh.Trimesh):
         self.mesh = mesh
         self.face_normals = np.asarray(mesh.face_normals, dtype=float)
-        self.object = fcl.CollisionObject(_bvh(mesh.vertices, mesh.faces), fcl.Transform())
+        self.object = fcl.CollisionObject(bvh(mesh.vertices, mesh.faces), fcl.Transform())
         # The oriented bounding box and the convex hull contain the mesh, so their
         # distances are lower bounds of the mesh's: safe advancement steps, at a few
         # microseconds a query where a BVH query costs 20-150 (see hull_bound).

@@ -324,7 +324,6 @@ class HandModel:
         self.grip = dict(grip)
         self.raw_sidecar = raw_sidecar or {}
         self._mesh_cache: dict[str, Any] = {}
-        self._kin = None
 
     def __repr__(self) -> str:
         return f"HandModel({self.name!r}, n_q={self.n_q}, n_a={self.n_a}, urdf={str(self.urdf_path)!r})"
@@ -657,7 +656,7 @@ def load_hand(sidecar_path: str | os.PathLike) -> HandModel:
 # --------------------------------------------------------------------------- checks
 
 
-def _ancestors(urdf: Urdf, link: str) -> list[Joint]:
+def ancestors(urdf: Urdf, link: str) -> list[Joint]:
     """Joints from the root down to ``link`` (root first)."""
     by_child = {j.child: j for j in urdf.joints}
     chain = []
@@ -747,9 +746,9 @@ def check_hand(model: HandModel) -> None:
             if ln not in urdf.links:
                 raise InputError(sp, f"link {ln!r} is not in {up.name}", f"{key}.links")
         for a, b_ in zip(f.links, f.links[1:]):
-            if a not in {j.parent for j in _ancestors(urdf, b_)}:
+            if a not in {j.parent for j in ancestors(urdf, b_)}:
                 raise InputError(sp, f"links are not a chain: {b_!r} does not hang from {a!r}", f"{key}.links")
-        path_joints = {j.name for j in _ancestors(urdf, f.links[-1])}
+        path_joints = {j.name for j in ancestors(urdf, f.links[-1])}
         for jn in f.joints:
             if jn not in joints:
                 raise InputError(sp, f"joint {jn!r} is not in {up.name}", f"{key}.joints")

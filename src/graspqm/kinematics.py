@@ -8,13 +8,18 @@ Revolute, continuous, prismatic and fixed joints, trees of any depth.
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
-from .hands import MOVABLE, HandModel, _ancestors
+from .hands import MOVABLE, HandModel, ancestors
 
 
-class _Kin:
-    """Precomputed tree of a hand: joints in topological order and palm offset."""
+class KinematicTree:
+    """Precomputed tree of a hand: joints in topological order and palm offset.
+
+    Made once per hand by :func:`kinematic_tree`, which keeps it for as long as the hand lives.
+    """
 
     def __init__(self, model: HandModel):
         urdf = model.urdf
@@ -33,11 +38,11 @@ class _Kin:
         # The palm hangs from the root through fixed joints only (check_hand), so the
         # root's frame in the palm frame is a constant.
         T = np.eye(4)
-        for j in _ancestors(urdf, model.palm_link):
+        for j in ancestors(urdf, model.palm_link):
             T = T @ j.origin
         self.root_in_palm = np.linalg.inv(T)
         # For each link, the movable joints (q indices) that move it.
-        self.movers = {ln: [qidx[j.name] for j in _ancestors(urdf, ln) if j.type in MOVABLE]
+        self.movers = {ln: [qidx[j.name] for j in ancestors(urdf, ln) if j.type in MOVABLE]
                        for ln in urdf.links}
         self.root = urdf.root
         # per revolute joint the Rodrigues terms of its unit axis a: R(q) = I cos q + [a]x sin q
@@ -50,10 +55,16 @@ class _Kin:
                 self.rodrigues[j.name] = (np.eye(3), K, np.outer(a, a))
 
 
-def _kin(model: HandModel) -> _Kin:
-    if model._kin is None:
-        model._kin = _Kin(model)
-    return model._kin
+#: Each hand's tree, made on first use; owned here, so the hand model carries no kinematics state.
+_TREES: "weakref.WeakKeyDictionary[HandModel, KinematicTree]" = weakref.WeakKeyDictionary()
+
+
+def kinematic_tree(model: HandModel) -> KinematicTree:
+    """The hand's :class:`KinematicTree`, computed once per hand object and cached."""
+    tree = _TREES.get(model)
+    if tree is None:
+        tree = _TREES[model] = KinematicTree(model)
+    return tree
 
 
 def _as_batch(model: HandModel, q) -> np.ndarray:
@@ -67,7 +78,7 @@ def _as_batch(model: HandModel, q) -> np.ndarray:
 
 def _frames(model: HandModel, q: np.ndarray):
     """Link frames (g, 4, 4) and joint frames (before their motion) per joint name."""
-    kin = _kin(model)
+    kin = kinematic_tree(model)
     g = q.shape[0]
     links = {kin.root: np.broadcast_to(kin.root_in_palm, (g, 4, 4)).copy()}
     jframes = {}
@@ -142,7 +153,7 @@ def joint_jacobian(model: HandModel, q, link: str, points) -> np.ndarray:
     """
     q = _as_batch(model, q)
     p = np.asarray(points, dtype=float).reshape(q.shape[0], 3)
-    kin = _kin(model)
+    kin = kinematic_tree(model)
     if link not in kin.movers:
         raise KeyError(f"{model.name}: no link {link!r}")
     origins, axes = joint_axes(model, q)

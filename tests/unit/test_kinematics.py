@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from graspqm.hands import load_hand
-from graspqm.kinematics import fk, joint_axes, joint_jacobian, point_jacobian
+from graspqm.kinematics import fk, joint_axes, joint_jacobian, kinematic_tree, point_jacobian
 
 HANDS_DIR = Path(__file__).resolve().parents[2] / "config" / "hands"
 MM = 1e-3
@@ -293,3 +293,14 @@ def test_fk_agrees_with_pybullet_link_frames(hands, hand):
             np.testing.assert_allclose(R, T[link][0, :3, :3], atol=1e-6, err_msg=link)
     finally:
         p.disconnect(cid)
+
+
+def test_the_kinematic_tree_is_made_once_per_hand_and_kept_by_kinematics(hands):
+    barrett = hands["barrett"]
+    tree = kinematic_tree(barrett)
+    assert kinematic_tree(barrett) is tree
+    assert kinematic_tree(hands["sdh"]) is not tree
+    assert not hasattr(barrett, "_kin")  # the hand model carries no kinematics state
+    again = load_hand(HANDS_DIR / "barrett" / "hand.yaml")  # another model of the same hand: its own tree
+    assert kinematic_tree(again) is not tree
+    assert [j.name for j in kinematic_tree(again).order] == [j.name for j in tree.order]
