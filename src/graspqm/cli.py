@@ -8,16 +8,15 @@ from pathlib import Path
 
 from . import __version__
 from .errors import InputError
+from .io import atomic_path
+from .logs import setup_logging
+from .predict import rank_grasps, resolve_tracking_uri
 
 DEFAULT_OUT = "ranked_grasps.csv"
 DEFAULT_MASS = 0.2  # kg
 
 
 def _rank(args: argparse.Namespace) -> int:
-    from .io import atomic_path
-    from .logs import setup_logging
-    from .predict import rank_grasps, resolve_tracking_uri
-
     setup_logging()
     if args.out is None:
         args.out = DEFAULT_OUT

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import InputError
+from .hands import load_hand
 from .io import read_yaml
 
 #: Schema errors listed in one message; the rest are counted.
@@ -147,8 +148,6 @@ def check_config(config: Mapping[str, Any], config_file: str | os.PathLike,
         if not Path(sidecar).is_file():
             fail(key, f"sidecar file {sidecar} not found")
         if load_hands:
-            from .hands import load_hand
-
             try:
                 load_hand(sidecar)
             except InputError as e:

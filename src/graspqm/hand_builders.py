@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .io import write_text
+
 MM = 1e-3
 DEG = math.pi / 180.0
 
@@ -322,8 +324,6 @@ def build_urdf(hand: str) -> str:
 
 def write_hands(outdir: str | Path) -> list[Path]:
     """Write ``outdir/{hand}/hand.urdf`` for every bundled hand; returns the paths."""
-    from .io import write_text
-
     paths = []
     for hand in BUILDERS:
         path = Path(outdir) / hand / "hand.urdf"

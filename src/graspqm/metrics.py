@@ -20,7 +20,10 @@ import pandas as pd
 from scipy.spatial import ConvexHull, QhullError
 
 from .errors import InputError
-from .io import read_parquet
+from .hands import load_hand
+from .io import read_parquet, write_parquet
+from .kinematics import point_jacobian
+from .objects import load_object
 
 log = logging.getLogger(__name__)
 
@@ -554,8 +557,6 @@ def contact_jacobians(hand, candidates: pd.DataFrame, points: np.ndarray, links:
     """
     from scipy.spatial.transform import Rotation
 
-    from .kinematics import point_jacobian
-
     g, n_max = points.shape[:2]
     R_op = Rotation.from_quat(candidates[["qx", "qy", "qz", "qw"]].to_numpy(float)).as_matrix()  # palm -> object
     t_op = candidates[["px", "py", "pz"]].to_numpy(float)
@@ -610,10 +611,6 @@ def run_compute_metrics(candidates_path, object_files, sidecar, out_path, *, par
     ``object_files`` is an :class:`graspqm.objects.ObjectFiles` (the rule's declared inputs)
     or a stage folder ``results/objects/{object}/``.
     """
-    from .hands import load_hand
-    from .io import write_parquet
-    from .objects import load_object
-
     log = log or logging.getLogger(__name__)
     params = dict(params or {})
     unknown = set(params) - {"mu", "cone_edges", "soft_finger"}

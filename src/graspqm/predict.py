@@ -17,8 +17,14 @@ from typing import Any, Mapping
 import numpy as np
 import pandas as pd
 
+from .candidates import SamplerParams, sample_candidates
 from .errors import InputError
+from .hands import load_hand
 from .io import read_parquet
+from .metrics import candidate_metrics
+from .objects import load_object, run_prepare_object
+from .thresholds import normalise
+from .tracking import load_model
 
 log = logging.getLogger(__name__)
 
@@ -120,13 +126,6 @@ def rank_grasps(
         One row per candidate, best first: the candidates table's columns, the raw and
         normalised metrics, ``p_success`` and ``rank`` (1 = best).
     """
-    from .candidates import SamplerParams, sample_candidates
-    from .hands import load_hand
-    from .metrics import candidate_metrics
-    from .objects import load_object, run_prepare_object
-    from .thresholds import normalise
-    from .tracking import load_model
-
     hand = load_hand(sidecar)
     tracking_uri = resolve_tracking_uri(model_uri, tracking_uri)
     meta = model_metadata(model_uri, tracking_uri)

@@ -33,9 +33,14 @@ import pandas as pd
 from scipy.spatial.transform import Rotation
 
 from .errors import InputError
+from .hands import load_hand
 from .io import atomic_path, read_parquet
-from .objects import ObjectFiles
-from .report import CATEGORIES, CATEGORY_COLOURS, hex_to_rgb
+from .kinematics import fk
+from .objects import ObjectFiles, load_object
+from .report import CATEGORIES, CATEGORY_COLOURS, hex_to_rgb, save_figure, style
+from .rng import stream
+from .simulation import Protocol, World
+from .simulation.execute import Trial, execute
 
 log = logging.getLogger(__name__)
 
@@ -220,8 +225,6 @@ def hand_points(hand, palm: np.ndarray, q: np.ndarray, per_link: int = 64) -> np
     per_link : int
         Vertices kept per link (a regular subsample).
     """
-    from .kinematics import fk
-
     palm = np.asarray(palm, dtype=float).reshape(-1, 4, 4)
     q = np.asarray(q, dtype=float).reshape(len(palm), -1)
     frames = fk(hand, q)
@@ -285,8 +288,6 @@ class GraspScene:
             self.hand_links = [-1] + list(range(p.getNumJoints(self.hand, physicsClientId=c)))
             # The URDF's root is the pybullet base; its frame in the palm frame is fixed
             # (the palm is moved by no joint), so the palm pose gives the base pose.
-            from .kinematics import fk
-
             root = p.getBodyInfo(self.hand, physicsClientId=c)[0].decode()
             self.root_in_palm = fk(hand, np.zeros((1, hand.n_q)))[root][0]
             # pybullet places a base by its inertial frame: keep that offset
@@ -412,8 +413,6 @@ def pick_examples(candidates: pd.DataFrame, categories: pd.Series, n_per_categor
         The chosen candidates with a ``category`` column, ordered by object, then
         category (robust, fragile, futile), then grasp id.
     """
-    from .rng import stream
-
     for col in ("grasp_id", "object", "q_final", *POSE_COLUMNS):
         if col not in candidates.columns:
             raise InputError("candidates", f"missing column {col!r}; have {list(candidates.columns)}", key=col)
@@ -482,8 +481,6 @@ def contact_sheet(index: pd.DataFrame, path: str | os.PathLike, title: str = "")
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch
     from PIL import Image
-
-    from .report import save_figure, style
 
     if index.empty:
         raise InputError(None, "no rendered examples to put on a contact sheet", key="examples")
@@ -576,9 +573,6 @@ def render_hand_examples(hand_sidecar: str | os.PathLike, candidates: Sequence[s
     DataFrame
         ``grasp_id, object, category, path`` per image (also written as ``index.csv`` in ``out_dir``).
     """
-    from .hands import load_hand
-    from .objects import load_object
-
     hand = load_hand(hand_sidecar)
     cands = pd.concat([read_parquet(p) for p in candidates], ignore_index=True) if candidates else pd.DataFrame()
     if "hand" in cands.columns:
@@ -734,9 +728,6 @@ def physics_frames(hand, obj, cands: pd.DataFrame, cats: pd.Series | None, out_d
     outcome row and the written files.
     """
     import pybullet as p
-
-    from .simulation import Protocol, World
-    from .simulation.execute import Trial, execute
 
     cand = execution_example(hand, obj, cands, cats, category=category, seed=seed)
     feasible = [k for k, f in enumerate(cand["feasible"]) if f] or [0]

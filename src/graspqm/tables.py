@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .io import read_parquet, write_text
+from .io import atomic_path, read_parquet, write_parquet, write_text
 from .labels import SEVEN
 from .models import PAPER_CLASSIFIERS
 
@@ -320,8 +320,6 @@ def write_all_tables(results: pd.DataFrame, out_dir: str | os.PathLike, table1_d
 
 def run_make_tables(results_paths, out_dir, *, table1_dataset=None, table2_dataset=None, log=None):
     """Workflow entry: gather every model job's results; write ``results.parquet`` and the tables."""
-    from .io import write_parquet
-
     results = pd.concat([read_parquet(p) for p in results_paths], ignore_index=True)
     write_parquet(results, Path(out_dir) / "model_results.parquet")
     ok = results["status"].eq("ok") if "status" in results else pd.Series(True, index=results.index)
@@ -344,8 +342,6 @@ def write_confusions(results: pd.DataFrame, out_dir, table2_dataset=None) -> dic
     """Confusion matrices (true labels as rows) of the paper's best Table II model and of the
     best model overall, per scheme, on ``table2_dataset`` with a grouped split:
     ``confusion_{paper,best}_{binary,category3}.csv`` (an empty file where none ran)."""
-    from .io import atomic_path
-
     out: dict[str, Path] = {}
     grouped = results[(results["split"] == "grouped") & results["feature_set"].isin(["seven", "extended"])]
     if table2_dataset is not None:

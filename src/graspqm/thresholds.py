@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import InputError
-from .io import read_parquet
+from .io import read_parquet, write_parquet
 from .metrics import SEVEN
 
 METHODS = ("percentile", "minmax")
@@ -165,8 +165,6 @@ def run_fit_thresholds(metric_paths, hand, out_thresholds, out_correlation, *, p
     """Workflow entry: ``results/{hand}/thresholds.parquet`` and the Spearman matrix over a hand's objects."""
     import logging
 
-    from .io import write_parquet
-
     log = log or logging.getLogger(__name__)
     params = dict(params or {})
     frames = [read_parquet(p) for p in metric_paths]
@@ -182,8 +180,6 @@ def run_fit_thresholds(metric_paths, hand, out_thresholds, out_correlation, *, p
 
 def run_normalise(metrics_path, thresholds_path, out_path, *, log=None):
     """Workflow entry: ``metrics_norm.parquet`` = the raw metrics plus ``*_norm`` columns."""
-    from .io import write_parquet
-
     df = read_parquet(metrics_path)
     thr = read_parquet(thresholds_path)
     out = normalise(df, thr)

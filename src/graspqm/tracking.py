@@ -40,7 +40,7 @@ import pandas as pd
 
 from . import __version__
 from .errors import InputError
-from .io import read_parquet
+from .io import read_parquet, write_parquet
 from .models import ExperimentResult, ExperimentSpec, InsufficientData, run_experiment
 
 log = logging.getLogger(__name__)
@@ -476,8 +476,6 @@ def run_select_models(dataset_path, specs, out_results, *, tracking_uri, experim
     ``specs`` are :meth:`ExperimentSpec.to_dict` dicts (the rule's params, so that
     editing one classifier's grid reruns only the jobs that use it).
     """
-    from .io import write_parquet
-
     log = log or logging.getLogger(__name__)
     dataset = read_parquet(dataset_path)
     specs = [ExperimentSpec.from_dict(s) for s in specs]
