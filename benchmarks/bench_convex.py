@@ -3,7 +3,7 @@
 For each object (the nine bundled stand-ins at the study's scale, and a few real meshes
 that ship with pybullet, pybullet_data, at the scales of their URDFs) and each named
 decomposition setting, this builds the convex parts with
-``graspqm.objects.convex_decomposition`` (no cache), measures their Hausdorff distance
+``graspqm.convex.convex_decomposition`` (no cache), measures their Hausdorff distance
 to the mesh (``convex_hausdorff``) and times ``stepSimulation`` in a small scene: the
 object resting on a plane, three box fingers pressing it at the height of its centre of
 mass from 120 degrees apart (each held by a constraint of at most 5 N). Timings are the
@@ -37,7 +37,8 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
-from graspqm.objects import convex_decomposition, convex_params, convex_parts_text, load_mesh  # noqa: E402
+from graspqm.convex import convex_decomposition, convex_params, convex_parts_text  # noqa: E402
+from graspqm.objects import load_mesh  # noqa: E402
 
 CONFIG = yaml.safe_load((REPO / "config" / "config.yaml").read_text())
 

@@ -18,7 +18,8 @@ import time
 from pathlib import Path
 
 from graspqm.io import write_text
-from graspqm.objects import DEFAULT_CONVEX, run_prepare_object
+from graspqm.convex import DEFAULT_CONVEX
+from graspqm.objects import run_prepare_object
 from graspqm.standins import NAMES
 
 REPO = Path(__file__).resolve().parents[1]

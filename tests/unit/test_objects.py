@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from graspqm import objects
+from graspqm import convex, objects
 from graspqm.errors import InputError
 from graspqm.objects import ObjectFiles, ObjectProperties, load_mesh, load_object, prepare_object, run_prepare_object
 from graspqm.standins import make_standin
@@ -235,23 +235,23 @@ def test_mesh_with_large_hole_falls_back_to_hull_with_a_warning(tmp_path, caplog
 
 
 def test_convex_object_uses_its_hull_without_coacd(monkeypatch):
-    monkeypatch.setattr(objects, "_run_coacd", lambda *a: pytest.fail("coacd called on a convex mesh"))
-    res = objects.convex_decomposition(trimesh.creation.icosphere(subdivisions=2, radius=0.04))
+    monkeypatch.setattr(convex, "_run_coacd", lambda *a: pytest.fail("coacd called on a convex mesh"))
+    res = convex.convex_decomposition(trimesh.creation.icosphere(subdivisions=2, radius=0.04))
     assert (res.method, len(res.parts), res.from_cache) == ("hull", 1, False)
 
 
 def test_convex_cache_hit_on_rerun_does_not_call_coacd(tmp_path, monkeypatch):
     calls = []
-    real = objects._run_coacd
+    real = convex._run_coacd
 
     def counting(mesh, params):
         calls.append(dict(params))
         return real(mesh, params)
 
-    monkeypatch.setattr(objects, "_run_coacd", counting)
+    monkeypatch.setattr(convex, "_run_coacd", counting)
     mesh, cache = _l_shape(), tmp_path / "cache"
-    first = objects.convex_decomposition(mesh, {"max_convex_hull": 4}, cache)
-    second = objects.convex_decomposition(mesh, {"max_convex_hull": 4}, cache)
+    first = convex.convex_decomposition(mesh, {"max_convex_hull": 4}, cache)
+    second = convex.convex_decomposition(mesh, {"max_convex_hull": 4}, cache)
     assert len(calls) == 1
     assert (first.from_cache, second.from_cache) == (False, True)
     assert first.cache_key == second.cache_key
@@ -261,14 +261,14 @@ def test_convex_cache_hit_on_rerun_does_not_call_coacd(tmp_path, monkeypatch):
     for a, b in zip(first.parts, second.parts):
         np.testing.assert_allclose(a.vertices, b.vertices, atol=1e-8)
     # a different parameter or a different mesh is a different key
-    objects.convex_decomposition(mesh, {"max_convex_hull": 5}, cache)
+    convex.convex_decomposition(mesh, {"max_convex_hull": 5}, cache)
     assert len(calls) == 2
-    assert objects.convex_cache_key(mesh.copy().apply_scale(2.0), first.params) != first.cache_key
+    assert convex.convex_cache_key(mesh.copy().apply_scale(2.0), first.params) != first.cache_key
 
 
 def test_hausdorff_of_a_box_against_itself_is_zero():
     box = trimesh.creation.box((0.1, 0.06, 0.04))
-    h = objects.convex_hausdorff(box, [box])
+    h = convex.convex_hausdorff(box, [box])
     assert h["hausdorff"] < 1e-9
 
 
@@ -276,7 +276,7 @@ def test_hausdorff_of_a_box_against_a_grown_box_is_the_growth_and_the_corner_dia
     d = 0.002
     box = trimesh.creation.box((0.1, 0.06, 0.04))
     grown = trimesh.creation.box((0.1 + 2 * d, 0.06 + 2 * d, 0.04 + 2 * d))
-    h = objects.convex_hausdorff(box, [grown])
+    h = convex.convex_hausdorff(box, [grown])
     # every point of the box's surface is d from the grown box's surface (measured to its
     # surface although it lies inside it); the grown box's corners are d*sqrt(3) out
     assert h["mesh_to_parts"] == pytest.approx(d, abs=1e-5)
@@ -296,7 +296,7 @@ def _notched_l(a: float = 0.02, height: float = 0.06) -> tuple[trimesh.Trimesh, 
 def test_hausdorff_of_an_l_against_its_hull_is_the_notch_depth():
     a = 0.02
     l_shape, _ = _notched_l(a)
-    h = objects.convex_hausdorff(l_shape, [l_shape.convex_hull])
+    h = convex.convex_hausdorff(l_shape, [l_shape.convex_hull])
     # the notch's inner edge is a/sqrt(2) below the hull's face x + y = 3a (inside the
     # hull: measured to its surface); the middle of that face is a/2 from the L
     assert h["mesh_to_parts"] == pytest.approx(a / np.sqrt(2), abs=3e-4)
@@ -305,41 +305,41 @@ def test_hausdorff_of_an_l_against_its_hull_is_the_notch_depth():
 
 def test_hausdorff_counts_only_the_union_surface_of_overlapping_or_touching_parts():
     l_shape, (bar, post) = _notched_l()
-    growth = objects.UNION_GROWTH
-    assert objects.convex_hausdorff(l_shape, [bar, post])["hausdorff"] < np.sqrt(3) * growth  # overlapping
+    growth = convex.UNION_GROWTH
+    assert convex.convex_hausdorff(l_shape, [bar, post])["hausdorff"] < np.sqrt(3) * growth  # overlapping
     # two halves of a box touching along a cut plane: the cut is no surface of the union
     box = trimesh.creation.box((0.1, 0.06, 0.04))
     left = trimesh.creation.box((0.05, 0.06, 0.04))
     left.apply_translation([-0.025, 0, 0])
     right = left.copy().apply_translation([0.05, 0, 0])
-    assert objects.convex_hausdorff(box, [left, right])["hausdorff"] < np.sqrt(3) * growth
+    assert convex.convex_hausdorff(box, [left, right])["hausdorff"] < np.sqrt(3) * growth
     # a slit narrower than twice the growth is closed too
     right.apply_translation([growth, 0, 0])
-    assert objects.convex_hausdorff(box, [left, right])["hausdorff"] < 2 * growth
+    assert convex.convex_hausdorff(box, [left, right])["hausdorff"] < 2 * growth
     # a 1 mm slit: its walls, 20 mm inside the solid, are out of a finger's reach; the
     # box's surface over it is at most half the slit from a part
     narrow = trimesh.creation.box((0.049, 0.06, 0.04))
     narrow.apply_translation([0.0255, 0, 0])
-    h = objects.convex_hausdorff(box, [left, narrow])
+    h = convex.convex_hausdorff(box, [left, narrow])
     assert h["parts_to_mesh"] < 1e-4 and h["mesh_to_parts"] <= 0.0005 + 1e-6
 
 
 def test_decomposition_refines_until_within_the_hausdorff_bound(monkeypatch):
     calls = []
-    real = objects._run_coacd
+    real = convex._run_coacd
 
     def counting(mesh, params):
         calls.append(params["threshold"])
         return real(mesh, params)
 
-    monkeypatch.setattr(objects, "_run_coacd", counting)
+    monkeypatch.setattr(convex, "_run_coacd", counting)
     mesh = _l_shape()
     # one part (the hull) is 15 mm off in the L's notch; two parts fit
-    res = objects.convex_decomposition(mesh, {"max_convex_hull": 2, "threshold": 0.9, "max_tries": 4})
+    res = convex.convex_decomposition(mesh, {"max_convex_hull": 2, "threshold": 0.9, "max_tries": 4})
     assert res.hausdorff["hausdorff"] * 1000 <= res.params["max_hausdorff_mm"]
     assert len(calls) == len(res.tries) >= 1 and calls == sorted(calls, reverse=True)
     assert res.threshold == calls[-1]
-    impossible = objects.convex_decomposition(mesh, {"max_convex_hull": 1, "max_tries": 2, "max_hausdorff_mm": 0.01})
+    impossible = convex.convex_decomposition(mesh, {"max_convex_hull": 1, "max_tries": 2, "max_hausdorff_mm": 0.01})
     assert len(impossible.tries) == 2 and impossible.hausdorff["hausdorff"] > 1e-5
 
 
@@ -347,13 +347,13 @@ def test_simplified_hull_keeps_at_most_the_cap_of_the_parts_vertices_and_stays_i
     sphere = trimesh.creation.icosphere(subdivisions=3, radius=0.03)  # 642 vertices
     errors = []
     for cap in (16, 32, 64):
-        kept = objects.simplify_hull(sphere.vertices, cap)
+        kept = convex.simplify_hull(sphere.vertices, cap)
         assert len(kept) <= cap
         # a subset of the part's vertices, so its hull lies inside the part
         assert np.all(np.min(np.linalg.norm(kept[:, None] - sphere.vertices[None], axis=2), axis=1) == 0)
-        errors.append(objects.convex_hausdorff(sphere, [trimesh.convex.convex_hull(kept)])["hausdorff"])
+        errors.append(convex.convex_hausdorff(sphere, [trimesh.convex.convex_hull(kept)])["hausdorff"])
     assert errors[0] > errors[1] > errors[2] > 0
-    assert len(objects.simplify_hull(sphere.vertices[:10], 64)) == 10  # under the cap: unchanged
+    assert len(convex.simplify_hull(sphere.vertices[:10], 64)) == 10  # under the cap: unchanged
 
 
 def test_properties_record_parts_vertices_and_distance_and_warn_above_the_bound(tmp_path, caplog):
@@ -373,7 +373,7 @@ def test_properties_record_parts_vertices_and_distance_and_warn_above_the_bound(
 
 def test_unknown_convex_parameter_is_an_input_error():
     with pytest.raises(InputError, match=r"\[convex\.thresh\]"):
-        objects.convex_params({"thresh": 0.1})
+        convex.convex_params({"thresh": 0.1})
 
 
 def test_convex_parts_file_loads_in_pybullet_as_a_compound(tmp_path):

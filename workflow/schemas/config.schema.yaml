@@ -129,7 +129,7 @@ properties:
       convex:
         type: object
         default: {}
-        description: The convex decomposition used by the physics (coacd, graspqm.objects.convex_decomposition).
+        description: The convex decomposition used by the physics (coacd, graspqm.convex.convex_decomposition).
         properties:
           max_hausdorff_mm: {type: number, exclusiveMinimum: 0, default: 2.0, description: "Bound on the Hausdorff distance between the mesh and its convex parts, mm; coacd reruns finer while above it, and an object still above it is warned about."}
           threshold: {type: number, exclusiveMinimum: 0, default: 0.03, description: "coacd concavity threshold of the first run (lower = more parts)."}
