@@ -12,7 +12,8 @@ import weakref
 
 import numpy as np
 
-from .hands import MOVABLE, HandModel, ancestors
+from .hands import HandModel
+from .urdf import MOVABLE, ancestors
 
 
 class KinematicTree:
