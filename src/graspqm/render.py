@@ -1,4 +1,4 @@
-"""Headless pictures of grasps: example candidates on their objects, and execution frames.
+"""Headless pictures of grasps: a hand and an object rendered from any pose, and frames of a running world.
 
 Everything here renders with pybullet's CPU renderer (``ER_TINY_RENDERER``) in a
 ``DIRECT`` client, so it runs on a machine without a display or a GPU. The choice
@@ -6,10 +6,12 @@ over a trimesh scene: trimesh's own viewer needs pyglet and an OpenGL context, s
 trimesh route means writing (or installing) a software rasteriser; pybullet already
 has one, reads the hand's URDF with its visual geometry and joint values as they are,
 and is the engine of the simulation stage, whose worlds :func:`render_client` can
-render directly at chosen steps.
+render directly at chosen steps. The report's grasp pictures made from the stage
+files (example candidates, contact sheets, the execution animation) are
+:mod:`graspqm.grasp_figures`.
 
 Colours follow the report: Robust green, Fragile amber, Futile red
-(:data:`graspqm.report.CATEGORY_COLOURS`); the hand carries the colour, the object
+(:data:`graspqm.palette.CATEGORY_COLOURS`); the hand carries the colour, the object
 is light grey.
 
 Frames: a candidate's palm pose (``px py pz qx qy qz qw``) is in the object frame;
@@ -19,30 +21,18 @@ the table frame (z up, table at z = 0), the object resting in one stable pose.
 
 from __future__ import annotations
 
-import contextlib
-import logging
 import os
-import shutil
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator, Mapping, Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
-import pandas as pd
 from scipy.spatial.transform import Rotation
 
 from .errors import InputError
-from .hands import load_hand
-from .io import atomic_path, read_parquet
+from .io import atomic_path
 from .kinematics import fk
-from .objects import ObjectFiles, load_object
-from .report import CATEGORIES, CATEGORY_COLOURS, hex_to_rgb, save_figure, style
-from .rng import stream
-from .simulation import Protocol, World
-from .simulation.execute import Trial, execute
-
-log = logging.getLogger(__name__)
+from .palette import CATEGORY_COLOURS, hex_to_rgb
 
 #: RGBA of the object in every render (light grey, so the hand's colour stands out)
 OBJECT_RGBA = (0.78, 0.78, 0.80, 1.0)
@@ -383,237 +373,7 @@ def render_grasp(scene: GraspScene, palm: np.ndarray, q: Sequence[float], catego
     return scene.render(camera, size, size)
 
 
-# ----------------------------------------------------------------------------- examples
-
-
-def cluster_categories(dataset: pd.DataFrame, source: str = "dataset") -> pd.Series:
-    """One category per grasp: ``grasp_id`` -> robust/fragile/futile, from a per-execution dataset."""
-    for col in ("grasp_id", "category"):
-        if col not in dataset.columns:
-            raise InputError(source, f"missing column {col!r}; have {list(dataset.columns)}", key=col)
-    per = dataset.drop_duplicates("grasp_id").set_index("grasp_id")["category"].astype(str)
-    return per
-
-
-def pick_examples(candidates: pd.DataFrame, categories: pd.Series, n_per_category: int, seed: int = 0) -> pd.DataFrame:
-    """Up to ``n_per_category`` candidates of each category for every object, chosen at random (seeded).
-
-    Parameters
-    ----------
-    candidates : DataFrame
-        Candidates rows (``grasp_id``, ``object``, the palm pose, ``q_final``).
-    categories : Series
-        ``grasp_id`` -> category (:func:`cluster_categories`).
-    n_per_category : int
-    seed : int
-
-    Returns
-    -------
-    DataFrame
-        The chosen candidates with a ``category`` column, ordered by object, then
-        category (robust, fragile, futile), then grasp id.
-    """
-    for col in ("grasp_id", "object", "q_final", *POSE_COLUMNS):
-        if col not in candidates.columns:
-            raise InputError("candidates", f"missing column {col!r}; have {list(candidates.columns)}", key=col)
-    df = candidates.merge(categories.rename("category"), left_on="grasp_id", right_index=True, how="inner")
-    out = []
-    for obj in sorted(df["object"].unique()):
-        for cat in CATEGORIES:
-            sub = df[(df["object"] == obj) & (df["category"] == cat)].sort_values("grasp_id")
-            if sub.empty:
-                continue
-            rng = stream(seed, "render", obj, cat)
-            take = rng.choice(len(sub), size=min(n_per_category, len(sub)), replace=False)
-            out.append(sub.iloc[np.sort(take)])
-    if not out:
-        return df.iloc[:0]
-    return pd.concat(out, ignore_index=True)
-
-
-def render_examples(hand, objects: Mapping[str, object], examples: pd.DataFrame, out_dir: str | os.PathLike,
-                    size: int = 320) -> pd.DataFrame:
-    """Render each chosen example to ``out_dir/{object}__{category}__{candidate}.png``.
-
-    Parameters
-    ----------
-    hand : graspqm.hands.HandModel
-    objects : mapping of str to trimesh.Trimesh
-        Object name -> mesh in the object frame.
-    examples : DataFrame
-        :func:`pick_examples` output.
-    out_dir : path
-    size : int
-        Square image side, pixels.
-
-    Returns
-    -------
-    DataFrame
-        ``grasp_id, object, category, path`` per image.
-    """
-    out_dir = Path(out_dir)
-    rows = []
-    for obj, group in examples.groupby("object", sort=True):
-        if obj not in objects:
-            raise InputError(None, f"no mesh given for object {obj!r} (have {sorted(objects)})", key="objects")
-        mesh = objects[obj]
-        with contextlib.closing(GraspScene(hand, mesh)) as scene:
-            for _, row in group.iterrows():
-                palm = candidate_pose(row)
-                q = np.asarray(row["q_final"], dtype=float)
-                img = render_grasp(scene, palm, q, row["category"], size=size)
-                name = f"{obj}__{row['category']}__{str(row['grasp_id']).rsplit(':', 1)[-1]}.png"
-                rows.append(dict(grasp_id=row["grasp_id"], object=obj, category=row["category"],
-                                 path=str(save_png(img.rgb, out_dir / name))))
-    return pd.DataFrame(rows, columns=["grasp_id", "object", "category", "path"])
-
-
-def contact_sheet(index: pd.DataFrame, path: str | os.PathLike, title: str = "") -> Path:
-    """One figure of every rendered example: a row per object, a column per image, framed in its category's colour.
-
-    Parameters
-    ----------
-    index : DataFrame
-        ``object, category, path`` (and ``grasp_id``) per image, as :func:`render_examples` returns.
-    path : path of the PNG to write
-    title : str
-    """
-    from matplotlib.figure import Figure
-    from matplotlib.patches import Patch
-    from PIL import Image
-
-    if index.empty:
-        raise InputError(None, "no rendered examples to put on a contact sheet", key="examples")
-    objs = sorted(index["object"].unique())
-    ncol = int(index.groupby("object").size().max())
-    with style():
-        fig = Figure(figsize=(1.9 * ncol + 0.6, 2.3 * len(objs) + 0.8), dpi=110)  # room for each title
-        axes = np.atleast_2d(fig.subplots(len(objs), ncol, squeeze=False))
-        for i, obj in enumerate(objs):
-            sub = index[index["object"] == obj].reset_index(drop=True)
-            for j in range(ncol):
-                ax = axes[i, j]
-                ax.set_xticks([])
-                ax.set_yticks([])
-                if j >= len(sub):
-                    ax.set_axis_off()
-                    continue
-                r = sub.iloc[j]
-                ax.imshow(np.asarray(Image.open(r["path"]).convert("RGB")))
-                ax.grid(False)
-                for s in ax.spines.values():
-                    s.set_visible(True)
-                    s.set_edgecolor(CATEGORY_COLOURS[r["category"]])
-                    s.set_linewidth(3)
-                ax.set_title(f"{r['category']} #{str(r.get('grasp_id', '')).rsplit(':', 1)[-1]}", fontsize=7)
-                if j == 0:
-                    ax.set_ylabel(obj, fontsize=8)
-        fig.legend(handles=[Patch(color=CATEGORY_COLOURS[c], label=c.capitalize()) for c in CATEGORIES],
-                   loc="lower center", ncol=3, frameon=False)
-        height = fig.get_figheight()
-        if title:
-            fig.suptitle(title, y=1.0 - 0.08 / height)
-        # tight_layout ignores the suptitle: keep about 0.4 in free for it at the top
-        fig.tight_layout(rect=(0, 0.05, 1, 1.0 - (0.4 / height if title else 0.0)))
-        return save_figure(fig, path)
-
-
-@contextlib.contextmanager
-def _atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
-    """Yield a temporary folder beside ``path``; it replaces ``path`` on success."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
-    try:
-        yield tmp
-        if path.exists():
-            shutil.rmtree(path)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp)
-
-
-@contextlib.contextmanager
-def _scratch_dir() -> Iterator[Path]:
-    with tempfile.TemporaryDirectory() as d:
-        yield Path(d)
-
-
-def render_hand_examples(hand_sidecar: str | os.PathLike, candidates: Sequence[str | os.PathLike],
-                         objects: Sequence[str | os.PathLike | ObjectFiles], datasets: Sequence[str | os.PathLike],
-                         out_dir: str | os.PathLike, sheet: str | os.PathLike | None = None,
-                         n_per_category: int = 2, seed: int = 0, size: int = 320,
-                         gif: str | os.PathLike | None = None, frames_dir: str | os.PathLike | None = None,
-                         lift_height: float = 0.15) -> pd.DataFrame:
-    """Render a few Robust, Fragile and Futile candidates per object of one hand, and their contact sheet.
-
-    Optionally also the nominal execution of one Robust candidate (on the first object
-    that has one) as frames and an animated GIF (:func:`execution_example`).
-
-    Parameters
-    ----------
-    hand_sidecar : path of the hand's ``hand.yaml``
-    candidates : paths of ``results/{hand}/{object}/candidates.parquet``
-    objects : each object's files (:class:`graspqm.objects.ObjectFiles`, as the workflow passes its
-        declared inputs), or the path of ``results/objects/{object}/`` or of a file in it (all three
-        files read from that folder); the folder name of ``properties.json`` is the object's name
-    datasets : paths of datasets giving each grasp's category (rows of other hands are ignored)
-    out_dir : folder the PNGs go to (replaced as a whole, atomically)
-    sheet : path of the contact sheet PNG, or None
-    n_per_category, seed, size
-        Examples per object and category; selection seed; image side in pixels.
-    gif, frames_dir : path or None
-        The execution's animated GIF and the folder of its PNG frames (replaced as a whole).
-    lift_height : float
-        m, for the execution.
-
-    Returns
-    -------
-    DataFrame
-        ``grasp_id, object, category, path`` per image (also written as ``index.csv`` in ``out_dir``).
-    """
-    hand = load_hand(hand_sidecar)
-    cands = pd.concat([read_parquet(p) for p in candidates], ignore_index=True) if candidates else pd.DataFrame()
-    if "hand" in cands.columns:
-        cands = cands[cands["hand"] == hand.name]
-    ds = pd.concat([read_parquet(p, columns=None) for p in datasets], ignore_index=True)
-    if "hand" in ds.columns:
-        ds = ds[ds["hand"] == hand.name]
-    examples = pick_examples(cands, cluster_categories(ds, ", ".join(map(str, datasets))), n_per_category, seed)
-    wanted = set(examples["object"])
-    meshes = {}
-    models = {}
-    for o in objects:
-        files = o if isinstance(o, ObjectFiles) else ObjectFiles.in_folder(_object_folder(o))
-        name = files.folder_name
-        if name in wanted or (gif is not None and name not in models):
-            models[name] = load_object(files)
-    meshes = {k: m.mesh for k, m in models.items() if k in wanted}
-    log.info("%s: rendering %d examples over %d objects", hand.name, len(examples), len(wanted))
-    with _atomic_dir(out_dir) as tmp:
-        index = render_examples(hand, meshes, examples, tmp, size=size)
-        final = index.assign(path=[str(Path(out_dir) / Path(p).name) for p in index["path"]])
-        final.to_csv(tmp / "index.csv", index=False)
-        if sheet is not None and not index.empty:
-            contact_sheet(index, sheet, title=f"{hand.name}: example candidates by category")
-    for cat in CATEGORIES:
-        log.info("%s: %d %s examples", hand.name, int((final["category"] == cat).sum()), cat)
-    if gif is not None or frames_dir is not None:
-        cats = cluster_categories(ds)
-        robust = examples[examples["category"] == "robust"]
-        name = robust["object"].iloc[0] if len(robust) else (sorted(models)[0] if models else None)
-        if name is None or name not in models:
-            raise InputError(None, f"no object folder given for the execution of {hand.name}", key="objects")
-        # one real pybullet execution (nominal pose, first weight variant), recorded frame by frame;
-        # frames nobody asked for go to a scratch folder that is removed
-        with _atomic_dir(frames_dir) if frames_dir is not None else _scratch_dir() as tmp:
-            physics_frames(hand, models[name], cands[cands["object"] == name], cats, tmp, gif,
-                           protocol={"lift_height": lift_height}, every_steps=36, size=max(size, 360), seed=seed)
-    return final
-
-
-# ----------------------------------------------------------------------------- executions
+# ----------------------------------------------------------------------------- recording a world
 
 
 def _caption(rgb: np.ndarray, text: str) -> np.ndarray:
@@ -659,112 +419,3 @@ class FrameRecorder:
         if gif is not None and self.frames:
             save_gif(self.frames, gif, duration_ms=duration_ms)
         return paths
-
-
-def execution_example(hand, obj, candidates: pd.DataFrame, categories: pd.Series | None = None,
-                      category: str = "robust", seed: int = 0) -> pd.Series:
-    """Choose a candidate to show executing.
-
-    The candidate is a seeded choice among those of ``category`` (any category when
-    there is none, or no ``categories``), preferring candidates feasible in some stable
-    pose; the object rests in the first pose where the candidate is feasible.
-
-    Parameters
-    ----------
-    hand : graspqm.hands.HandModel
-    obj : graspqm.objects.ObjectModel
-    candidates : DataFrame
-        The object's candidates.
-    categories : Series, optional
-        ``grasp_id`` -> category.
-    category, seed
-        Wanted category, selection seed.
-
-    Returns
-    -------
-    Series
-        The candidate (with ``category`` when known).
-    """
-    if candidates.empty:
-        raise InputError("candidates", f"no candidates of {obj.name} to show", key="rows")
-    pool = candidates
-    if "n_feasible" in pool.columns and (pool["n_feasible"] > 0).any():
-        pool = pool[pool["n_feasible"] > 0]
-    chosen = pool.iloc[:0]
-    if categories is not None:
-        chosen = pick_examples(pool, categories[categories == category], 1, seed)
-        if chosen.empty:
-            chosen = pick_examples(pool, categories, 1, seed)
-    row = chosen.iloc[0] if not chosen.empty else pool.sort_values("grasp_id").iloc[0]
-    poses = {int(sp.id): sp for sp in obj.properties.stable_poses}
-    pose_id = min(poses)
-    feas = row.get("feasible") if "feasible" in row.index else None
-    if feas is not None and len(feas):
-        ids = [int(k) for k in np.flatnonzero(np.asarray(feas, dtype=bool)) if int(k) in poses]
-        pose_id = ids[0] if ids else pose_id
-    log.info("%s: execution frames of %s (%s) on %s in stable pose %d", hand.name, row["grasp_id"],
-             row.get("category", "uncategorised"), obj.name, pose_id)
-    for col in ("standoff", "q_open", "q_final"):
-        if col not in row:
-            raise InputError("candidates", f"missing column {col!r}", key=col)
-    return row
-
-
-def _object_folder(path: str | os.PathLike) -> Path:
-    """A stage folder ``results/objects/{object}/`` from itself or from a file in it."""
-    p = Path(path)
-    return p if p.is_dir() else p.parent
-
-
-def physics_frames(hand, obj, cands: pd.DataFrame, cats: pd.Series | None, out_dir, gif, *, category="robust",
-                   variant: str | None = None, protocol: Mapping | None = None, every_steps: int = 24,
-                   size: int = 320, seed: int = 0) -> tuple[dict, list[Path]]:
-    """Frames and a GIF of one real pybullet execution (nominal, no pose noise) of a candidate.
-
-    The candidate is chosen as in :func:`execution_example`; the world is the
-    simulation's own (:class:`graspqm.simulation.World`), observed every ``every_steps``
-    physics steps (24 = 0.1 s at 240 Hz) through ``World.observer``; a render-only
-    :class:`GraspScene` mirrors its object, palm and joints. Returns the execution's
-    outcome row and the written files.
-    """
-    import pybullet as p
-
-    cand = execution_example(hand, obj, cands, cats, category=category, seed=seed)
-    feasible = [k for k, f in enumerate(cand["feasible"]) if f] or [0]
-    variant = variant or next(iter(obj.properties.variants))
-    pr = Protocol.from_dict(dict(protocol or {}))
-    def pose(pos, orn) -> np.ndarray:
-        T = np.eye(4)
-        T[:3, :3] = np.asarray(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
-        T[:3, 3] = pos
-        return T
-
-    # The simulation's world stays untouched (a body added after its saveState would break
-    # restoreState); a second, render-only scene mirrors its object, palm and joints.
-    with World(obj, hand, pr, [variant]) as world, GraspScene(hand, obj.mesh, table=True) as scene:
-        rest = world.rest(feasible[0], variant)
-        target = np.asarray(rest.com_pos) + np.array([0.0, 0.0, 0.08])
-        rec = FrameRecorder(Camera.orbit(target, 0.75, yaw_deg=35.0, pitch_deg=-20.0), size, size)
-        c = world.client
-
-        last = [-every_steps]
-
-        def observe(w) -> None:
-            if w.n_steps - last[0] < every_steps:  # steps come in chunks: capture once per interval
-                return
-            last[0] = w.n_steps
-            pos, orn = p.getBasePositionAndOrientation(w.body, physicsClientId=c)
-            scene.set_object_pose(pose(*p.multiplyTransforms(pos, orn, *w.mesh_in_com)))
-            scene.set_hand(pose(*w.palm_pose()), w.joint_states()[0])
-            rec.capture(scene.client, w.phase)
-
-        world.observer = observe
-        trial = Trial(np.array([cand.px, cand.py, cand.pz]), np.array([cand.qx, cand.qy, cand.qz, cand.qw]),
-                      float(cand.standoff), np.asarray(cand.q_open, dtype=float), int(feasible[0]), variant,
-                      np.zeros(6), float(obj.properties.variants[variant].friction))
-        row = execute(world, trial, pr.lift_height)
-        world.observer = None
-    files = rec.save(out_dir, gif)
-    log.info("recorded %d frames of %s (%s, %s)", len(rec.frames), cand["grasp_id"], row["outcome"],
-             row["failure_mode"] or "held")
-    return row, files

@@ -13,10 +13,12 @@ import trimesh
 from PIL import Image
 from scipy.spatial.transform import Rotation
 
+from graspqm import grasp_figures as gf
 from graspqm import render as rd
 from graspqm.hands import load_hand
 from graspqm.kinematics import fk
-from graspqm.report import CATEGORIES, CATEGORY_COLOURS, hex_to_rgb
+from graspqm.labels import CATEGORIES
+from graspqm.palette import CATEGORY_COLOURS, hex_to_rgb
 
 HANDS_DIR = Path(__file__).resolve().parents[2] / "config" / "hands"
 SIZE = 160
@@ -182,13 +184,13 @@ def candidates_and_dataset(hand, n: int = 9, obj: str = "box"):
 
 def test_pick_examples_takes_n_per_category_reproducibly(hand):
     cands, ds = candidates_and_dataset(hand, n=9)
-    cats = rd.cluster_categories(ds)
-    a = rd.pick_examples(cands, cats, 2, seed=3)
-    b = rd.pick_examples(cands, cats, 2, seed=3)
+    cats = gf.cluster_categories(ds)
+    a = gf.pick_examples(cands, cats, 2, seed=3)
+    b = gf.pick_examples(cands, cats, 2, seed=3)
     assert a["grasp_id"].tolist() == b["grasp_id"].tolist()
     assert a["category"].value_counts().to_dict() == {"robust": 2, "fragile": 2, "futile": 2}
     assert all(cats[g] == c for g, c in zip(a["grasp_id"], a["category"]))
-    only = rd.pick_examples(cands, cats[cats == "futile"], 5)
+    only = gf.pick_examples(cands, cats[cats == "futile"], 5)
     assert set(only["category"]) == {"futile"} and len(only) == 3
 
 
@@ -211,7 +213,7 @@ def test_hand_examples_and_contact_sheet_from_stage_files(stage_files, tmp_path)
     obj_dir, cands_file, ds_file = stage_files
     out = tmp_path / "figures" / "grasps" / "barrett"
     sheet = tmp_path / "figures" / "grasps" / "barrett_contact_sheet.png"
-    index = rd.render_hand_examples(HANDS_DIR / "barrett" / "hand.yaml", [cands_file],
+    index = gf.render_hand_examples(HANDS_DIR / "barrett" / "hand.yaml", [cands_file],
                                     [obj_dir / "properties.json"], [ds_file], out, sheet,
                                     n_per_category=1, size=SIZE, gif=tmp_path / "readme.gif",
                                     frames_dir=tmp_path / "readme_frames")

@@ -341,3 +341,14 @@ def test_run_summary_rejects_an_unknown_outcome(tables):
     bad = ex.assign(outcome=ex["outcome"].replace("excluded", "crashed"))
     with pytest.raises(InputError, match="crashed"):
         rp.run_summary(None, bad, None)
+
+
+def test_the_report_and_the_renders_share_one_palette():
+    # graspqm.report keeps its own copy of the palette until it imports graspqm.palette
+    from graspqm import palette
+
+    assert rp.CATEGORY_COLOURS == palette.CATEGORY_COLOURS
+    assert (rp.OURS_COLOURS, rp.PAPER_COLOURS, rp.HAND_COLOURS) == (
+        palette.OURS_COLOURS, palette.PAPER_COLOURS, palette.HAND_COLOURS)
+    for c in palette.CATEGORY_COLOURS.values():
+        assert rp.hex_to_rgb(c) == palette.hex_to_rgb(c)

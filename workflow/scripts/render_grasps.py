@@ -8,7 +8,7 @@ sheet (PNG); optional gif and frames (directory).
 
 from graspqm.logs import setup_logging
 from graspqm.objects import ObjectFiles
-from graspqm.render import render_hand_examples
+from graspqm.grasp_figures import render_hand_examples
 
 sm = snakemake  # noqa: F821 (snakemake injects the object)
 setup_logging(sm.log[0])
