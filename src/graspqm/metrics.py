@@ -21,7 +21,10 @@ from scipy.spatial import ConvexHull, QhullError
 
 from .errors import InputError
 from .families import FAMILIES
-from .io import read_parquet
+from .hands import load_hand
+from .io import read_parquet, write_parquet
+from .kinematics import point_jacobian
+from .objects import load_object
 
 log = logging.getLogger(__name__)
 
@@ -555,8 +558,6 @@ def contact_jacobians(hand, candidates: pd.DataFrame, points: np.ndarray, links:
     """
     from scipy.spatial.transform import Rotation
 
-    from .kinematics import point_jacobian
-
     g, n_max = points.shape[:2]
     R_op = Rotation.from_quat(candidates[["qx", "qy", "qz", "qw"]].to_numpy(float)).as_matrix()  # palm -> object
     t_op = candidates[["px", "py", "pz"]].to_numpy(float)
@@ -610,12 +611,12 @@ def candidate_metrics(candidates: pd.DataFrame, properties, hand, *, mu=0.5, con
     return df
 
 
-def run_compute_metrics(candidates_path, object_dir, sidecar, out_path, *, params=None, log=None) -> pd.DataFrame:
-    """Workflow entry: ``results/{hand}/{object}/metrics.parquet`` from the candidates."""
-    from .hands import load_hand
-    from .io import write_parquet
-    from .objects import load_object
+def run_compute_metrics(candidates_path, object_files, sidecar, out_path, *, params=None, log=None) -> pd.DataFrame:
+    """Workflow entry: ``results/{hand}/{object}/metrics.parquet`` from the candidates.
 
+    ``object_files`` is an :class:`graspqm.objects.ObjectFiles` (the rule's declared inputs)
+    or a stage folder ``results/objects/{object}/``.
+    """
     log = log or logging.getLogger(__name__)
     params = dict(params or {})
     unknown = set(params) - {"mu", "cone_edges", "soft_finger"}
@@ -623,7 +624,7 @@ def run_compute_metrics(candidates_path, object_dir, sidecar, out_path, *, param
         raise InputError(None, f"unknown key(s) {sorted(unknown)}", key="metrics")
     t0 = time.perf_counter()
     candidates = read_parquet(candidates_path)
-    obj = load_object(object_dir)
+    obj = load_object(object_files)
     hand = load_hand(sidecar)
     df = candidate_metrics(candidates, obj.properties, hand, **params)
     seconds = time.perf_counter() - t0
