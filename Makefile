@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 CORES  ?= 2
 
-.PHONY: run test test-fast dry-run report benchmarks readme-figures clean-results venv
+.PHONY: run test test-fast dry-run report benchmarks readme-figures real-objects clean-results venv
 
 venv: $(VENV)/.installed
 
@@ -44,6 +44,13 @@ readme-figures: run
 
 benchmarks: venv
 	$(BIN)/python benchmarks/run_all.py
+
+## The three hands on four real models that pybullet ships (config/real_objects.yaml), in runs/real_objects;
+## its families table goes to benchmarks/results/real_objects_families.md (stamped with commit and machine).
+real-objects: venv
+	$(BIN)/snakemake --cores $(CORES) --configfile config/real_objects.yaml --directory runs/real_objects
+	$(BIN)/python benchmarks/stamp_table.py runs/real_objects/results/tables/families.md \
+		benchmarks/results/real_objects_families.md "make real-objects (config/real_objects.yaml)"
 
 clean-results:
 	rm -rf results/* .snakemake logs
