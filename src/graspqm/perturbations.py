@@ -2,12 +2,19 @@
 
 Per candidate (docs/simulation.md, "Perturbations"): every stable pose of the object (gravity orientation;
 the ones where the candidate is infeasible become excluded executions downstream),
-every weight variant of the hand x object pair, and ``samples`` pose-noise draws
+every weight variant of the hand x object pair, and draws k = 0, 1, ... of pose noise
 on the hand (translation and rotation in the palm frame), optionally with a spread
-of the friction coefficient. The first draw may be the nominal grasp (no noise, no
-friction spread). Each trial's numbers come from its own random stream,
-``graspqm.rng.stream(seed, "simulate", grasp_id, trial)``, so a trial is the same
-whichever shard runs it and whatever else runs.
+of the friction coefficient: at least ``samples`` draws, more (up to ``max_draws``)
+while the candidate's cluster has fewer than ``min_votes`` voting executions (the
+shard decides, :func:`graspqm.simulation.shard.run_shard`). The first draw may be the
+nominal grasp (no noise, no friction spread). Draw k holds the hand-held gravity tilt
+``gravity_tilts_deg[k mod n_tilts]`` (the palm turns after the lift).
+
+Common random numbers: the noise of draw k of a candidate in a stable pose comes from
+the stream ``graspqm.rng.stream(seed, "simulate", grasp_id, "pose", pose, "draw", k)``,
+the same for every weight variant and (being a function of k) with the same tilt, so two
+variants differ by the variant alone; a draw is the same whichever shard runs it and
+whatever else runs.
 
 Noise convention: ``noise_dx, noise_dy, noise_dz`` (m) translate the palm along its
 own axes; ``noise_rx, noise_ry, noise_rz`` (rad) are a rotation vector in the palm
@@ -27,7 +34,8 @@ from .errors import InputError
 from .rng import stream
 
 NOISE_COLUMNS = ("noise_dx", "noise_dy", "noise_dz", "noise_rx", "noise_ry", "noise_rz")
-PLAN_COLUMNS = ("grasp_id", "trial", "stable_pose", "weight_variant", *NOISE_COLUMNS, "friction", "nominal")
+PLAN_COLUMNS = ("grasp_id", "trial", "stable_pose", "weight_variant", "noise_draw", "gravity_tilt_deg",
+                *NOISE_COLUMNS, "friction", "nominal")
 
 #: friction factor bounds: a Gaussian spread never makes friction vanish or explode
 _FRICTION_FACTOR = (0.1, 3.0)
@@ -49,6 +57,13 @@ class Perturbations:
         Relative sigma of the friction coefficient (0: no spread).
     nominal_first : bool
         The first draw of every (pose, variant) is the nominal grasp.
+    min_votes : int
+        Voting executions a candidate's cluster should reach: draws go on past ``samples``
+        while it has fewer (>= 1).
+    max_draws : int
+        Most draws per (pose, variant), the redraws included (>= samples; 0 = samples).
+    gravity_tilts_deg : tuple of float
+        Hold-phase gravity tilts (deg, in [0, 180]); draw k gets ``[k mod n]``.
     """
 
     samples: int = 1
@@ -56,6 +71,19 @@ class Perturbations:
     rotation_rad: float = math.radians(5.0)
     friction_rel_sigma: float = 0.0
     nominal_first: bool = True
+    min_votes: int = 1
+    max_draws: int = 0
+    gravity_tilts_deg: tuple = (0.0,)
+
+    @property
+    def draws_cap(self) -> int:
+        """Most draws per (pose, variant)."""
+        return max(self.samples, self.max_draws)
+
+    def tilt_deg(self, k) -> np.ndarray:
+        """Gravity tilt (deg) of draw ``k`` (array or int): round-robin over the configured tilts."""
+        tilts = np.asarray(self.gravity_tilts_deg, dtype=float)
+        return tilts[np.asarray(k) % len(tilts)]
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any] | None, source: str | None = None) -> "Perturbations":
@@ -65,10 +93,11 @@ class Perturbations:
              friction_rel_sigma: 0, nominal_first: true}
         """
         d = dict(d or {})
-        unknown = set(d) - {"pose_noise", "friction_rel_sigma", "nominal_first"}
+        known = {"pose_noise", "friction_rel_sigma", "nominal_first", "min_votes", "max_draws", "gravity_tilts_deg"}
+        unknown = set(d) - known
         if unknown:
-            raise InputError(source, f"unknown keys {sorted(unknown)}; known: pose_noise, friction_rel_sigma, "
-                             "nominal_first", key="perturbations")
+            raise InputError(source, f"unknown keys {sorted(unknown)}; known: {', '.join(sorted(known))}",
+                             key="perturbations")
         noise = dict(d.get("pose_noise") or {})
         unknown = set(noise) - {"samples", "translation_m", "rotation_deg"}
         if unknown:
@@ -89,8 +118,43 @@ class Perturbations:
         nominal = d.get("nominal_first", cls.nominal_first)
         if not isinstance(nominal, bool):
             raise InputError(source, f"expected true or false, got {nominal!r}", key="perturbations.nominal_first")
+        ints = {}
+        for key, default, low in (("min_votes", cls.min_votes, 1), ("max_draws", cls.max_draws, 0)):
+            v = d.get(key, default)
+            if isinstance(v, bool) or not isinstance(v, int) or v < low:
+                raise InputError(source, f"expected an integer >= {low}, got {v!r}", key=f"perturbations.{key}")
+            ints[key] = v
+        if ints["max_draws"] and ints["max_draws"] < samples:
+            raise InputError(source, f"max_draws {ints['max_draws']} is below pose_noise.samples {samples}",
+                             key="perturbations.max_draws")
+        tilts = d.get("gravity_tilts_deg", list(cls.gravity_tilts_deg))
+        if not isinstance(tilts, (list, tuple)) or not tilts or any(
+                isinstance(t, bool) or not isinstance(t, (int, float)) or not (0.0 <= t <= 180.0) for t in tilts):
+            raise InputError(source, f"expected a non-empty list of angles in [0, 180] deg, got {tilts!r}",
+                             key="perturbations.gravity_tilts_deg")
         return cls(samples, values["translation_m"], math.radians(values["rotation_deg"]),
-                   values["friction_rel_sigma"], nominal)
+                   values["friction_rel_sigma"], nominal, ints["min_votes"], ints["max_draws"],
+                   tuple(float(t) for t in tilts))
+
+
+def draw_noise(grasp_id: str, pose: int, k: int, pert: Perturbations, seed: int) -> tuple[np.ndarray, float, bool]:
+    """Draw ``k`` of a candidate in stable pose ``pose``: (noise (6,), friction factor, nominal).
+
+    One stream per (grasp_id, pose, k), shared by every weight variant and tilt (common
+    random numbers); the redraws k >= samples continue the same sequence of streams.
+    """
+    nominal = k == 0 and pert.nominal_first
+    if nominal:
+        return np.zeros(6), 1.0, True
+    z = stream(seed, "simulate", grasp_id, "pose", int(pose), "draw", int(k)).standard_normal(7)
+    sig = np.array([pert.translation_m] * 3 + [pert.rotation_rad] * 3)
+    factor = float(np.clip(1.0 + pert.friction_rel_sigma * z[6], *_FRICTION_FACTOR))
+    return z[:6] * sig, factor, False
+
+
+def trial_number(pose_index: int, variant_index: int, k: int, n_variants: int, pert: Perturbations) -> int:
+    """``trial`` = (pose index x n_variants + variant index) x draws cap + k: unique per candidate."""
+    return (pose_index * n_variants + variant_index) * pert.draws_cap + k
 
 
 def plan_trials(
@@ -99,8 +163,9 @@ def plan_trials(
     variants: Mapping[str, float],
     perturbations: Perturbations | Mapping[str, Any] | None,
     seed: int,
+    draws: Sequence[int] | None = None,
 ) -> pd.DataFrame:
-    """Every trial of every candidate, with its perturbation.
+    """Every trial of the given draws of every candidate, with its perturbation.
 
     Parameters
     ----------
@@ -113,12 +178,15 @@ def plan_trials(
     perturbations : Perturbations or its config dict
     seed : int
         The config seed.
+    draws : sequence of int, optional
+        Draw indices k (default ``range(samples)``, the planned draws; the shard adds
+        redraws one round at a time).
 
     Returns
     -------
     DataFrame
-        :data:`PLAN_COLUMNS`, one row per trial; ``trial`` = (pose index x n_variants +
-        variant index) x samples + sample, 0..n_trials-1 per candidate.
+        :data:`PLAN_COLUMNS`, one row per trial, by candidate, pose, variant, draw;
+        ``trial`` from :func:`trial_number`.
     """
     pert = perturbations if isinstance(perturbations, Perturbations) else Perturbations.from_dict(perturbations)
     poses = [int(s) for s in stable_poses]
@@ -127,34 +195,17 @@ def plan_trials(
         raise InputError(None, "the object has no stable pose", key="stable_poses")
     if not names:
         raise InputError(None, "no weight variant to simulate", key="variants")
-    K = pert.samples
-    n_trials = len(poses) * len(names) * K
-    trial = np.arange(n_trials)
-    sample = trial % K
-    pose_col = np.repeat(poses, len(names) * K)
-    variant_col = np.tile(np.repeat(names, K), len(poses))
-    base_mu = np.array([float(variants[v]) for v in variant_col])
-    nominal = (sample == 0) & pert.nominal_first
-    sig = np.array([pert.translation_m] * 3 + [pert.rotation_rad] * 3)
-    ids = list(grasp_ids)
-    n = len(ids)
-    draws = np.empty((n * n_trials, 7))
-    for i, gid in enumerate(ids):
-        for t in range(n_trials):
-            # one stream per trial: the same numbers whichever shard, order or K runs it
-            draws[i * n_trials + t] = stream(seed, "simulate", gid, int(t)).standard_normal(7)
-    noise = draws[:, :6] * sig
-    factor = np.clip(1.0 + pert.friction_rel_sigma * draws[:, 6], *_FRICTION_FACTOR)
-    nom = np.tile(nominal, n)
-    noise[nom] = 0.0
-    factor[nom] = 1.0
-    plan = pd.DataFrame({
-        "grasp_id": np.repeat(np.asarray(ids, dtype=object), n_trials),
-        "trial": np.tile(trial, n).astype(np.int64),
-        "stable_pose": np.tile(pose_col, n).astype(np.int64),
-        "weight_variant": np.tile(variant_col.astype(object), n),
-        **{c: noise[:, k] for k, c in enumerate(NOISE_COLUMNS)},
-        "friction": np.tile(base_mu, n) * factor,
-        "nominal": nom,  # the nominal draw: no pose noise, no friction spread
-    })
-    return plan[list(PLAN_COLUMNS)]
+    ks = list(range(pert.samples)) if draws is None else [int(k) for k in draws]
+    rows = []
+    for gid in grasp_ids:
+        for pi, pose in enumerate(poses):
+            drawn = {k: draw_noise(gid, pose, k, pert, seed) for k in ks}  # one stream per (pose, k): every variant
+            for vi, v in enumerate(names):
+                for k in ks:
+                    noise, factor, nominal = drawn[k]
+                    rows.append((gid, trial_number(pi, vi, k, len(names), pert), pose, v, k,
+                                 float(pert.tilt_deg(k)), *noise, float(variants[v]) * factor, nominal))
+    plan = pd.DataFrame(rows, columns=list(PLAN_COLUMNS))
+    return plan.astype({"grasp_id": object, "weight_variant": object, "trial": np.int64, "stable_pose": np.int64,
+                        "noise_draw": np.int64, "gravity_tilt_deg": np.float64, "friction": np.float64,
+                        "nominal": bool, **{c: np.float64 for c in NOISE_COLUMNS}})

@@ -14,13 +14,18 @@ Steps (``docs/simulation.md`` gives every threshold and why):
 4. hold as the hand holds (locked joints keep their angle, gripping joints press with
    their force cap), let the force build (squeeze); the realised grasp (links, points
    and normals touching the object, how far it moved while closing) is recorded;
-5. lift 15 cm (25 cm for large objects) on a minimum-jerk path, hold 3 s;
+5. lift 15 cm (25 cm for large objects) on a minimum-jerk path; for a gravity-tilt trial
+   the palm then turns by ``tilt`` about a horizontal axis through the object's centre of
+   mass (gravity pulls along another direction of the grasp); hold 3 s;
 6. stable = the object still touches the hand, is clear of the table and has risen.
 
 Broken physics (NaN, runaway speed, deep penetration, object leaving the
 workspace) at any point is ``unstable_simulation``. With ``early_exit`` a trial stops
 as soon as its outcome is settled; without it every phase runs to the end and the
-first recorded failure decides.
+first recorded failure decides. A noisy trial that collides on the approach (the
+paper's exception, ``outcome`` excluded) runs on when ``run_on_collisions``, and its
+final state is recorded as ``final_outcome`` / ``final_failure_mode`` for the
+``outcome`` exclusion policy (docs/simulation.md, "Exclusion policies").
 """
 
 from __future__ import annotations
@@ -33,7 +38,7 @@ import numpy as np
 import pybullet as p
 
 from .closing import make_controller
-from .protocol import EXCLUDED_MODES, Protocol
+from .protocol import EXCLUDED_MODES, RUN_ON_MODES, Protocol
 from .world import World, tilt
 
 
@@ -56,6 +61,11 @@ class Trial:
         dx, dy, dz (m), rx, ry, rz (rotation vector, rad), in the palm frame.
     friction : float
         Object-finger friction coefficient of this trial.
+    tilt : float
+        rad, the hold-phase gravity tilt: after the lift the palm turns by this about
+        :data:`TILT_AXIS` through the object's centre of mass (0: no turn).
+    nominal : bool
+        The nominal draw (no pose noise): it never runs on through a collision.
     """
 
     palm_pos: np.ndarray
@@ -66,6 +76,21 @@ class Trial:
     weight_variant: str
     noise: np.ndarray = field(default_factory=lambda: np.zeros(6))
     friction: float = 0.5
+    tilt: float = 0.0
+    nominal: bool = False
+
+
+#: World axis the palm turns about for a gravity tilt (horizontal: gravity, perpendicular to it,
+#: then turns by exactly the tilt angle in the palm frame).
+TILT_AXIS = (1.0, 0.0, 0.0)
+
+
+def tilted_pose(pos, orn, pivot, angle: float, axis=TILT_AXIS) -> tuple:
+    """The pose (pos, orn) turned by ``angle`` (rad) about ``axis`` (world, unit) through ``pivot``."""
+    q = p.getQuaternionFromAxisAngle(axis, float(angle))
+    rel = (pos[0] - pivot[0], pos[1] - pivot[1], pos[2] - pivot[2])
+    new_pos, new_orn = p.multiplyTransforms((0, 0, 0), q, rel, orn)
+    return (new_pos[0] + pivot[0], new_pos[1] + pivot[1], new_pos[2] + pivot[2]), new_orn
 
 
 class _Failed(Exception):
@@ -90,12 +115,31 @@ class _Run:
         self.realised = ([], np.zeros((0, 3)), np.zeros((0, 3)))  # links, points, normals at the lift's start
         self.closing_shift = math.nan  # m the object moved from the start of closing to the lift
         self.realised_q = np.asarray(trial.q_open, dtype=float)  # joint values at the lift's start
+        # a noisy trial runs on through an approach/table collision: its final state is scored by the
+        # outcome policy; run_failure is the first failure after that collision
+        self.run_on = bool(self.pr.run_on_collisions) and not trial.nominal
+        self.run_failure: tuple[str, str] | None = None
+
+    def running_on(self) -> bool:
+        """The paper's exception happened (a collision on the way) and the trial runs on."""
+        return self.run_on and self.failure is not None and self.failure[0] in RUN_ON_MODES
+
+    def deciding(self) -> tuple[str, str] | None:
+        """The failure that decides what is still being simulated (the run-on one while running on)."""
+        return self.run_failure if self.running_on() else self.failure
 
     def fail(self, mode: str) -> None:
         if self.failure is None:
             self.failure = (mode, self.phase)
-        if self.pr.early_exit or mode == "unstable_simulation":
+        elif self.running_on() and mode not in RUN_ON_MODES and self.run_failure is None:
+            self.run_failure = (mode, self.phase)
+        if mode == "unstable_simulation":
             raise _Failed(mode, self.phase)
+        if not self.pr.early_exit:
+            return
+        if self.running_on() and mode in RUN_ON_MODES:
+            return  # the paper's exception is recorded; the final state is still to come
+        raise _Failed(mode, self.phase)
 
     def ticks(self, seconds: float) -> int:
         return max(0, math.ceil(seconds / self.tick_dt - 1e-9))
@@ -132,6 +176,7 @@ class _Run:
             self.approach()
             self.close()
             self.lift()
+            self.tilt()
             self.hold()
         except _Failed:
             pass
@@ -259,6 +304,7 @@ class _Run:
         start = np.asarray(w.palm_pose()[0])
         orn = self.grasp_orn
         h = self.lift_height
+        self.lifted_pos = (float(start[0]), float(start[1]), float(start[2] + h))
         n = max(1, self.ticks(h / pr.lift_speed))
         for k in range(1, n + 1):
             s = k / n
@@ -267,8 +313,28 @@ class _Run:
             w.step(pr.control_every)
             self._watch_grip("slipped_during_lift", self.tick_dt)
         # settled already: after the lift the hand only holds, so an object that did not rise cannot rise later
-        if pr.early_exit and self.failure is None and not self._lifted(self.object_contacts()):
+        if pr.early_exit and self.deciding() is None and not self._lifted(self.object_contacts()):
             self.fail("not_lifted")
+
+    def tilt(self) -> None:
+        """The gravity tilt: the palm turns by ``trial.tilt`` about :data:`TILT_AXIS` through the
+        object's centre of mass, on a minimum-jerk path at mean ``tilt_speed``, then settles."""
+        angle = float(self.t.tilt)
+        if angle <= 0.0:
+            return
+        w, pr = self.w, self.pr
+        self.phase = "tilt"
+        pivot = w.object_state()[0]
+        pos, orn = self.lifted_pos, self.grasp_orn
+        n = max(1, self.ticks(angle / pr.tilt_speed))
+        for k in range(1, n + 1):
+            s = k / n
+            w.set_hand_pose(*tilted_pose(pos, orn, pivot, angle * (10 * s**3 - 15 * s**4 + 6 * s**5)))
+            w.step(pr.control_every)
+            self._watch_grip("dropped_during_tilt", self.tick_dt)
+        for _ in range(self.ticks(pr.tilt_settle_seconds)):
+            w.step(pr.control_every)
+            self._watch_grip("dropped_during_tilt", self.tick_dt)
 
     def hold(self) -> None:
         self.phase = "hold"
@@ -336,9 +402,10 @@ class _Run:
         pos = w.object_state()[0] if self.rest.ok else self.rest.com_pos
         rise = float(pos[2] - self.rest.com_pos[2])
         excluded = self.failure is not None and self.failure[0] in EXCLUDED_MODES
+        lifted = self.completed and self._lifted(contacts)
         if excluded:
             outcome, mode = "excluded", self.failure[0]
-        elif self.completed and self._lifted(contacts):
+        elif lifted:
             # the paper's criterion, on the final state only: without early exit a recorded loss of
             # contact does not decide, so the benchmark can compare the two
             outcome, mode = "stable", ""
@@ -346,7 +413,21 @@ class _Run:
             outcome, mode = "unstable", self.failure[0]
         else:
             outcome, mode = "unstable", "not_lifted" if contacts[0] > 0 else "dropped_during_hold"
+        final, final_mode = outcome, mode
+        if self.running_on():
+            # the same criterion on the trial that ran on through its collision
+            rf = self.run_failure
+            if rf is not None and rf[0] == "unstable_simulation":
+                final, final_mode = "excluded", rf[0]
+            elif lifted:
+                final, final_mode = "stable", ""
+            elif rf is not None:
+                final, final_mode = "unstable", rf[0]
+            else:
+                final, final_mode = "unstable", "not_lifted" if contacts[0] > 0 else "dropped_during_hold"
         return {
+            "final_outcome": final,
+            "final_failure_mode": final_mode,
             "outcome": outcome,
             "failure_mode": mode,
             "failure_phase": "" if outcome == "stable" else (self.failure[1] if self.failure else "end"),

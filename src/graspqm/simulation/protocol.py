@@ -30,10 +30,49 @@ UNSTABLE_MODES = (
     "slipped_during_lift",  # the object left the hand while it lifted
     "dropped_during_hold",  # the object left the hand during the hold
     "not_lifted",           # the hand went up, the object stayed (touching the table, or not risen)
+    "dropped_during_tilt",  # the object left the hand while the palm turned (gravity-tilt perturbation)
 )
 FAILURE_MODES = EXCLUDED_MODES + UNSTABLE_MODES
 
-PHASES = ("settle", "approach", "close", "squeeze", "lift", "hold")
+PHASES = ("settle", "approach", "close", "squeeze", "lift", "tilt", "hold")
+
+#: Paper exceptions a *noisy* trial runs on through (``run_on_collisions``): under the ``outcome``
+#: exclusion policy such a trial is scored by its final state (``final_outcome``).
+RUN_ON_MODES = ("approach_collision", "table_collision")
+#: Excluded under every policy: no grasp was tried (``infeasible_pose``, ``object_moved_before_grasp``)
+#: or the physics broke (``unstable_simulation``).
+ALWAYS_EXCLUDED = ("infeasible_pose", "object_moved_before_grasp", "unstable_simulation")
+#: ``simulation.exclusion_policy`` values (docs/simulation.md, "Exclusion policies").
+EXCLUSION_POLICIES = ("paper", "outcome")
+
+
+def policy_outcome(outcome, failure_mode, final_outcome, nominal, policy: str):
+    """The outcome an execution votes with under an exclusion policy (arrays or scalars).
+
+    ``paper``: the recorded ``outcome`` (the paper's exceptions excluded: approach and table
+    collisions, the object unstable before the grasp or falling while the hand closes).
+    ``outcome``: a noisy trial that touched on the way is scored by its final state
+    (``final_outcome``, the trial ran on), ``dropped_while_closing`` is ``unstable``; only
+    collisions of the nominal (planned) pose and :data:`ALWAYS_EXCLUDED` stay excluded.
+    """
+    import numpy as np
+
+    if policy not in EXCLUSION_POLICIES:
+        raise InputError(None, f"unknown exclusion policy {policy!r}; known: {list(EXCLUSION_POLICIES)}",
+                         key="simulation.exclusion_policy")
+    outcome = np.asarray(outcome, dtype=object)
+    if policy == "paper":
+        return outcome
+    mode = np.asarray(failure_mode, dtype=object)
+    final = np.asarray(final_outcome, dtype=object)
+    nominal = np.asarray(nominal, dtype=bool)
+    out = outcome.copy()
+    run_on = np.isin(mode, RUN_ON_MODES)
+    out = np.where(run_on & ~nominal, final, out)
+    out = np.where(run_on & nominal, "excluded", out)
+    out = np.where(mode == "dropped_while_closing", "unstable", out)
+    out = np.where(np.isin(mode, ALWAYS_EXCLUDED), "excluded", out)
+    return out
 
 DEG = math.pi / 180.0
 
@@ -85,12 +124,15 @@ class Protocol:
     hold_settled_seconds: float = 0.5   # early exit in the hold: the object still in the palm frame this long ...
     hold_settled_m: float = 0.0005      # ... within this (m, config: hold_settled_mm) ...
     hold_settled: float = 0.5 * DEG     # ... and this (rad; config: hold_settled_deg), the joints within it too
+    run_on_collisions: bool = True      # a noisy trial runs on through an approach/table collision (final_outcome)
+    tilt_speed: float = 90.0 * DEG      # rad/s (config: tilt_speed_deg): the palm's turn of the gravity tilt ...
+    tilt_settle_seconds: float = 0.25   # ... then this long before the hold's clock starts
     max_speed: float = 20.0             # m/s: faster = unstable_simulation (runaway)
     max_spin: float = 500.0             # rad/s
     max_penetration: float = 0.01       # m: deeper contact = unstable_simulation
     workspace_radius: float = 1.0       # m from the object's rest position
 
-    _DEG_KEYS = ("rest_tilt", "approach_rot_tol", "hold_settled", "grip_travel")
+    _DEG_KEYS = ("rest_tilt", "approach_rot_tol", "hold_settled", "grip_travel", "tilt_speed")
     _MM_KEYS = ("close_slow_zone", "hold_settled_m", "grip_travel_m")
 
     @classmethod
@@ -108,7 +150,7 @@ class Protocol:
             if key not in keys:
                 raise InputError(source, f"unknown protocol key; known: {sorted(keys)}", key=f"protocol.{key}")
             name, factor = keys[key]
-            if name in ("early_exit", "friction_anchor"):
+            if name in ("early_exit", "friction_anchor", "run_on_collisions"):
                 if not isinstance(value, bool):
                     raise InputError(source, f"expected true or false, got {value!r}", key=f"protocol.{key}")
                 kwargs[name] = value
@@ -119,7 +161,7 @@ class Protocol:
                 raise InputError(source, f"expected a non-negative number, got {value!r}", key=f"protocol.{key}")
             kwargs[name] = value * factor
         for name in ("time_step_hz", "solver_iterations", "control_every", "approach_speed", "lift_speed",
-                     "close_speed_scale", "hand_force", "grip_scale", "close_control_every"):
+                     "close_speed_scale", "hand_force", "grip_scale", "close_control_every", "tilt_speed"):
             if name in kwargs and kwargs[name] <= 0:
                 raise InputError(source, f"must be positive, got {kwargs[name]!r}", key=f"protocol.{name}")
         for name in ("solver_iterations", "control_every", "close_control_every"):

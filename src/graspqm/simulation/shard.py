@@ -6,11 +6,18 @@ saves that state, then runs every trial of its candidates from a restored state
 (:mod:`.world`). Rows do not depend on which other trials ran before them, so the
 same shard run twice, or the same trial in another shard count, gives the same row
 (wall times aside).
+
+Draws (docs/simulation.md, "Perturbations"): a candidate is run one *round* at a time,
+round k being draw k in every feasible stable pose and weight variant; after at least
+``samples`` rounds it stops as soon as its cluster has ``min_votes`` voting executions
+under the headline exclusion policy, or at ``max_draws`` rounds. Whether round k runs
+depends on the candidate's own earlier rounds only, so sharding changes nothing.
 """
 
 from __future__ import annotations
 
 import logging
+import math
 import re
 import time
 from pathlib import Path
@@ -23,22 +30,24 @@ from ..errors import InputError
 from ..io import read_parquet
 from ..perturbations import NOISE_COLUMNS, Perturbations, plan_trials
 from .execute import Trial, execute
-from .protocol import Protocol
+from .protocol import Protocol, policy_outcome
 from .world import World
 
 LOG = logging.getLogger("graspqm.simulation")
 
 #: Columns of the executions table, in order.
 EXECUTION_COLUMNS = (
-    "grasp_id", "hand", "object", "candidate", "trial", "stable_pose", "weight_variant", *NOISE_COLUMNS, "friction",
-    "nominal", "outcome", "failure_mode", "failure_phase", "last_phase", "closed", "contacts_at_lift",
+    "grasp_id", "hand", "object", "candidate", "trial", "stable_pose", "weight_variant", "noise_draw",
+    "gravity_tilt_deg", *NOISE_COLUMNS, "friction", "nominal", "outcome", "failure_mode", "final_outcome",
+    "final_failure_mode", "failure_phase", "last_phase", "closed", "contacts_at_lift",
     "closing_shift_mm", "realised_links", "realised_points", "realised_normals", "realised_q", "lift_height", "object_rise",
     "n_hand_contacts", "touches_table", "sim_seconds", "steps", "step_seconds", "wall_seconds",
 )
 _DTYPES = {
     "grasp_id": "object", "hand": "object", "object": "object", "candidate": "int64", "trial": "int64",
     "stable_pose": "int64", "weight_variant": "object", "friction": "float64", "outcome": "object",
-    "failure_mode": "object", "failure_phase": "object", "last_phase": "object", "closed": "bool",
+    "failure_mode": "object", "final_outcome": "object", "final_failure_mode": "object",
+    "noise_draw": "int64", "gravity_tilt_deg": "float64", "failure_phase": "object", "last_phase": "object", "closed": "bool",
     "nominal": "bool", "contacts_at_lift": "int64", "closing_shift_mm": "float64", "realised_links": "object",
     "realised_points": "object", "realised_normals": "object", "realised_q": "object",
     "lift_height": "float64", "object_rise": "float64", "n_hand_contacts": "int64", "touches_table": "bool",
@@ -88,6 +97,7 @@ def run_shard(
     perturbations: Perturbations | Mapping[str, Any] | None = None,
     seed: int = 0,
     log: logging.Logger | None = None,
+    exclusion_policy: str = "paper",
 ) -> pd.DataFrame:
     """Execute every trial of one shard's candidates.
 
@@ -105,6 +115,9 @@ def run_shard(
     seed : int
     log : logging.Logger, optional
         Progress (done/total, executions per second) goes here.
+    exclusion_policy : str
+        The headline policy (``paper`` or ``outcome``) under which votes are counted
+        against ``min_votes``.
 
     Returns
     -------
@@ -125,52 +138,80 @@ def run_shard(
     if unknown:
         raise InputError(None, f"weight variants {unknown} not in {props.name}'s {sorted(props.variants)}",
                          key="variants")
-    plan = plan_trials(mine["grasp_id"].tolist(), pose_ids, {v: props.variants[v].friction for v in variants},
-                       pert, seed)
+    mu = {v: props.variants[v].friction for v in variants}
+    policy_outcome("excluded", "", "excluded", False, exclusion_policy)  # an unknown policy stops here
     lift = pr.lift_height_for(float(np.max(props.extents)))
-    total = len(plan)
-    log.info("shard %d of %d: %d candidates, %d trials (%d poses x %d variants x %d samples), lift %.2f m",
-             shard, n_shards, len(mine), total, len(pose_ids), len(variants), pert.samples, lift)
-    if total == 0:
+    log.info("shard %d of %d: %d candidates x %d poses x %d variants, %d-%d draws each (min_votes %d, tilts %s deg), "
+             "lift %.2f m", shard, n_shards, len(mine), len(pose_ids), len(variants), pert.samples, pert.draws_cap,
+             pert.min_votes, list(pert.gravity_tilts_deg), lift)
+    if len(mine) == 0:
         return empty_executions()
-    by_id = {r.grasp_id: r for r in mine.itertuples(index=False)}
     rows = []
+    n_phys = 0
     t_start = last_log = time.perf_counter()
+
+    def row_of(c, tr, res):
+        return {"grasp_id": tr.grasp_id, "hand": hand_model.name, "object": props.name,
+                "candidate": int(c.candidate), "trial": int(tr.trial), "stable_pose": int(tr.stable_pose),
+                "weight_variant": tr.weight_variant, "noise_draw": int(tr.noise_draw),
+                "gravity_tilt_deg": float(tr.gravity_tilt_deg), **{n: getattr(tr, n) for n in NOISE_COLUMNS},
+                "friction": float(tr.friction), "nominal": bool(tr.nominal), "lift_height": lift, **res}
+
     with World(object_model, hand_model, pr, variants) as world:
-        for i, tr in enumerate(plan.itertuples(index=False)):
-            c = by_id[tr.grasp_id]
-            pose_index = pose_ids.index(tr.stable_pose)
-            noise = np.array([getattr(tr, n) for n in NOISE_COLUMNS])
-            if not bool(c.feasible[pose_index]):
-                res = {"outcome": "excluded", "failure_mode": "infeasible_pose", "failure_phase": "plan",
-                       "last_phase": "plan", "closed": False, "contacts_at_lift": 0, "closing_shift_mm": float("nan"),
-                       "realised_links": [], "realised_points": [], "realised_normals": [],
-                       "realised_q": np.asarray(c.q_open, dtype=float).tolist(), "object_rise": 0.0,
-                       "n_hand_contacts": 0,
-                       "touches_table": True, "steps": 0, "sim_seconds": 0.0, "step_seconds": 0.0,
-                       "wall_seconds": 0.0}
-            else:
-                trial = Trial(np.array([c.px, c.py, c.pz]), np.array([c.qx, c.qy, c.qz, c.qw]), float(c.standoff),
-                              np.asarray(c.q_open, dtype=float), int(tr.stable_pose), tr.weight_variant, noise,
-                              float(tr.friction))
-                res = execute(world, trial, lift)
-            rows.append({"grasp_id": tr.grasp_id, "hand": hand_model.name, "object": props.name,
-                         "candidate": int(c.candidate), "trial": int(tr.trial), "stable_pose": int(tr.stable_pose),
-                         "weight_variant": tr.weight_variant, **dict(zip(NOISE_COLUMNS, noise)),
-                         "friction": float(tr.friction), "nominal": bool(tr.nominal),
-                         "lift_height": lift, **res})
+        for ci, c in enumerate(mine.itertuples(index=False)):
+            feasible = {pid: bool(f) for pid, f in zip(pose_ids, c.feasible)}
+            # infeasible poses: the planned draws as excluded rows, no physics
+            for tr in plan_trials([c.grasp_id], pose_ids, mu, pert, seed).itertuples(index=False):
+                if not feasible[tr.stable_pose]:
+                    rows.append(row_of(c, tr, _infeasible(c)))
+            if not any(feasible.values()):
+                continue
+            votes = stable = unstable = 0
+            for k in range(pert.draws_cap):
+                plan = plan_trials([c.grasp_id], pose_ids, mu, pert, seed, draws=[k])
+                for tr in plan.itertuples(index=False):
+                    if not feasible[tr.stable_pose]:
+                        continue
+                    noise = np.array([getattr(tr, n) for n in NOISE_COLUMNS])
+                    trial = Trial(np.array([c.px, c.py, c.pz]), np.array([c.qx, c.qy, c.qz, c.qw]),
+                                  float(c.standoff), np.asarray(c.q_open, dtype=float), int(tr.stable_pose),
+                                  tr.weight_variant, noise, float(tr.friction), math.radians(tr.gravity_tilt_deg),
+                                  bool(tr.nominal))
+                    res = execute(world, trial, lift)
+                    n_phys += 1
+                    rows.append(row_of(c, tr, res))
+                    vote = policy_outcome(res["outcome"], res["failure_mode"], res["final_outcome"], tr.nominal,
+                                          exclusion_policy)
+                    stable += vote == "stable"
+                    unstable += vote == "unstable"
+                votes = stable + unstable
+                if k + 1 >= pert.samples and votes >= pert.min_votes:
+                    break
             now = time.perf_counter()
-            if now - last_log >= 30.0 or i + 1 == total:
+            if now - last_log >= 30.0 or ci + 1 == len(mine):
                 last_log = now
-                log.info("shard %d of %d: %d/%d executions, %.1f executions/s, %.0f s", shard, n_shards, i + 1,
-                         total, (i + 1) / max(now - t_start, 1e-9), now - t_start)
+                log.info("shard %d of %d: %d/%d candidates, %d physics executions, %.1f executions/s, %.0f s",
+                         shard, n_shards, ci + 1, len(mine), n_phys, n_phys / max(now - t_start, 1e-9),
+                         now - t_start)
         step_s, n_steps = world.step_seconds, world.n_steps
     wall = time.perf_counter() - t_start
     out = pd.DataFrame(rows)[list(EXECUTION_COLUMNS)].astype(_DTYPES)
+    out = out.sort_values(["candidate", "trial"], kind="stable").reset_index(drop=True)
     counts = out["outcome"].value_counts().to_dict()
     log.info("shard %d of %d done: %s; %d physics steps in %.1f s of stepSimulation, %.1f s wall (overhead %.2f)",
              shard, n_shards, counts, n_steps, step_s, wall, wall / step_s if step_s > 0 else float("nan"))
     return out
+
+
+def _infeasible(c) -> dict:
+    """The row fields of a trial in a pose where the candidate is infeasible (no physics)."""
+    return {"outcome": "excluded", "failure_mode": "infeasible_pose", "final_outcome": "excluded",
+            "final_failure_mode": "infeasible_pose", "failure_phase": "plan",
+            "last_phase": "plan", "closed": False, "contacts_at_lift": 0, "closing_shift_mm": float("nan"),
+            "realised_links": [], "realised_points": [], "realised_normals": [],
+            "realised_q": np.asarray(c.q_open, dtype=float).tolist(), "object_rise": 0.0,
+            "n_hand_contacts": 0, "touches_table": True, "steps": 0, "sim_seconds": 0.0, "step_seconds": 0.0,
+            "wall_seconds": 0.0}
 
 
 _SHARD_NAME = re.compile(r"(\d+)-of-(\d+)$")
@@ -257,6 +298,7 @@ def run_simulate_shard(
     perturbations: Mapping[str, Any] | None = None,
     seed: int = 0,
     log: logging.Logger | None = None,
+    exclusion_policy: str = "paper",
 ) -> pd.DataFrame:
     """Workflow entry: load candidates, object and hand, run :func:`run_shard`, write the shard Parquet atomically."""
     from ..hands import load_hand
@@ -265,7 +307,7 @@ def run_simulate_shard(
 
     candidates = read_parquet(candidates_path)
     df = run_shard(candidates, load_object(object_dir), load_hand(sidecar), variants, int(shard), int(n_shards),
-                   protocol, perturbations, int(seed), log)
+                   protocol, perturbations, int(seed), log, exclusion_policy)
     write_parquet(df, out)
     return df
 
