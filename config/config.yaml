@@ -106,9 +106,13 @@ simulation:                 # graspqm.simulation; docs/simulation.md explains th
     early_exit: true        # stop a trial once its outcome is settled
     grip_travel_deg: 3.0    # hold: a gripping joint's target 3 deg (3 mm) past where it stopped, at its force cap
     grip_travel_mm: 3.0     #   (docs/simulation.md "The hold": measured against velocity control, .inf)
+  exclusion_policy: paper   # paper | outcome: which exceptions keep an execution from voting (both are in label_sensitivity)
   perturbations:
+    min_votes: 8            # votes each cluster should reach: redraw rounds after the planned draws while it has fewer
+    max_draws: 16           # most draws per (stable pose, weight variant), redraws included
+    gravity_tilts_deg: [0, 45, 90]   # hold-phase gravity tilts; draw k gets tilt k mod 3 (the nominal draw 0 deg)
     pose_noise:
-      samples: 4            # K pose-noise draws per (stable pose, weight variant)
+      samples: 3            # planned draws per (stable pose, weight variant): one per gravity tilt
       translation_m: 0.005  # sigma per palm axis (Dex-Net used about 5 mm)
       rotation_deg: 5.0     # sigma per rotation-vector component
     friction_rel_sigma: 0.0 # relative sigma of finger-object friction (0 = off)

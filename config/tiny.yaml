@@ -30,6 +30,8 @@ simulation:
   protocol: {hold_seconds: 1.0}
   perturbations:
     pose_noise: {samples: 2}
+    min_votes: 4
+    max_draws: 4
 models:
   cv_folds: 3
   beyond_classifiers: [logistic, random_forest]

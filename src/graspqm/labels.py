@@ -1,15 +1,22 @@
 """Cluster labels: from executions to the per-execution dataset.
 
 An execution is Stable or Unstable (the binary scale) or Excluded (a protocol
-exception: it does not vote). A *cluster* is every non-excluded execution of one
-candidate grasp (one ``grasp_id``). The paper's 3-category scale labels every
-execution of a cluster by the cluster's outcomes (docs/models.md):
+exception: it does not vote); which exceptions exclude is the *exclusion policy*
+(``paper`` or ``outcome``, :func:`graspqm.simulation.protocol.policy_outcome`,
+docs/simulation.md "Exclusion policies"). A *cluster* is every voting execution of one
+candidate grasp (one ``grasp_id``: every stable pose, weight variant, pose-noise draw
+and gravity tilt of it). The paper's 3-category scale labels every execution of a
+cluster by the cluster's outcomes (docs/models.md):
 
 - all stable -> ``robust``; all unstable -> ``futile``; mixed -> ``fragile``
   (for every execution of the cluster, the stable ones included).
 
-A cluster whose executions are all excluded yields no rows; it is counted in the
-summary, never dropped silently.
+Each row also carries its cluster's ``votes``, ``success_rate`` (stable share) and the
+Wilson score interval ``ci_low``/``ci_high`` of it (95 %), so a stricter Robust
+(e.g. ``ci_low >= 0.9``) can be picked. A cluster with fewer than ``min_votes`` votes
+yields no rows (``short_clusters`` in the summary), and a cluster whose executions are
+all excluded yields none either (``all_excluded_clusters``); both are counted, never
+dropped silently.
 """
 
 from __future__ import annotations
@@ -18,6 +25,7 @@ from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
+from scipy.stats import norm
 
 from .errors import InputError
 from .io import read_parquet
@@ -34,6 +42,49 @@ CATEGORIES = ("robust", "fragile", "futile")
 
 ID_COLUMNS = ("grasp_id", "hand", "object", "trial", "stable_pose", "weight_variant")
 EXECUTION_COLUMNS = (*ID_COLUMNS, "outcome", "failure_mode")
+#: Cluster columns every dataset row carries.
+CLUSTER_COLUMNS = ("votes", "success_rate", "ci_low", "ci_high")
+
+
+def wilson_interval(k, n, confidence: float = 0.95) -> tuple[np.ndarray, np.ndarray]:
+    """Wilson score interval of the proportion k/n: (lower, upper); NaN where n = 0.
+
+    ``lower = (p + z^2/2n - z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)``, z the
+    two-sided normal quantile of ``confidence`` (8 of 8 at 95 %: 0.676 to 1).
+    """
+    k, n = np.asarray(k, dtype=float), np.asarray(n, dtype=float)
+    z = float(norm.ppf(0.5 + confidence / 2.0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        p = k / n
+        denom = 1.0 + z**2 / n
+        centre = (p + z**2 / (2.0 * n)) / denom
+        half = z * np.sqrt(p * (1.0 - p) / n + z**2 / (4.0 * n**2)) / denom
+        # at k = 0 or k = n one bound is p itself, which rounding can put a hair past it
+        return np.minimum(centre - half, p).clip(0.0, 1.0), np.maximum(centre + half, p).clip(0.0, 1.0)
+
+
+def voting_outcome(executions: pd.DataFrame, policy: str = "paper", source: str = "executions") -> np.ndarray:
+    """Each execution's outcome under the exclusion ``policy`` (stable / unstable / excluded)."""
+    from .simulation.protocol import EXCLUSION_POLICIES, policy_outcome
+
+    if policy not in EXCLUSION_POLICIES:
+        raise InputError(source, f"unknown exclusion policy {policy!r}; known: {list(EXCLUSION_POLICIES)}",
+                         key="simulation.exclusion_policy")
+    if policy == "paper":
+        return executions["outcome"].to_numpy(dtype=object)
+    _require(executions, ("outcome", "failure_mode", "final_outcome", "nominal"), source)
+    return policy_outcome(executions["outcome"], executions["failure_mode"].fillna(""),
+                          executions["final_outcome"], executions["nominal"], policy)
+
+
+def cluster_votes(executions: pd.DataFrame, policy: str = "paper") -> pd.DataFrame:
+    """Per grasp_id (with hand, object): ``votes`` and ``stable`` under ``policy``."""
+    vote = voting_outcome(executions, policy)
+    df = pd.DataFrame({"grasp_id": executions["grasp_id"].to_numpy(), "hand": executions["hand"].to_numpy(),
+                       "object": executions["object"].to_numpy(),
+                       "voting": vote != "excluded", "stable": vote == "stable"})
+    return df.groupby(["grasp_id", "hand", "object"], sort=False)[["voting", "stable"]].sum().rename(
+        columns={"voting": "votes"}).reset_index()
 
 
 def _require(df: pd.DataFrame, columns: Sequence[str], what: str) -> None:
@@ -42,8 +93,9 @@ def _require(df: pd.DataFrame, columns: Sequence[str], what: str) -> None:
         raise InputError(what, f"missing column(s) {missing}; have {list(df.columns)}", key="columns")
 
 
-def label_clusters(executions: pd.DataFrame, source: str = "executions") -> pd.DataFrame:
-    """Label every non-excluded execution with its binary outcome and its cluster's category.
+def label_clusters(executions: pd.DataFrame, source: str = "executions", policy: str = "paper",
+                   min_votes: int = 1) -> pd.DataFrame:
+    """Label every voting execution with its binary outcome and its cluster's category.
 
     Parameters
     ----------
@@ -52,13 +104,21 @@ def label_clusters(executions: pd.DataFrame, source: str = "executions") -> pd.D
         stable_pose, weight_variant, outcome`` (``outcome`` in stable/unstable/excluded).
     source : str
         Name of the table for error messages (a file path, say).
+    policy : str
+        Exclusion policy, ``paper`` (the recorded ``outcome``) or ``outcome`` (needs
+        ``failure_mode``, ``final_outcome``, ``nominal``).
+    min_votes : int
+        Clusters with fewer voting executions yield no rows (count them with
+        :func:`cluster_votes`).
 
     Returns
     -------
     DataFrame
-        One row per non-excluded execution, in input order: the id columns,
-        ``binary`` (stable/unstable), ``category`` (robust/fragile/futile) and
-        ``cluster_size`` (non-excluded executions of the grasp).
+        One row per voting execution of a cluster with at least ``min_votes`` votes, in
+        input order: the id columns, ``gravity_tilt_deg`` (0 when the table has none),
+        ``binary`` (stable/unstable), ``category`` (robust/fragile/futile),
+        ``cluster_size`` and ``votes`` (voting executions of the grasp),
+        ``success_rate`` and its 95 % Wilson interval ``ci_low``, ``ci_high``.
 
     Raises
     ------
@@ -70,20 +130,30 @@ def label_clusters(executions: pd.DataFrame, source: str = "executions") -> pd.D
     if bad.any():
         values = sorted(map(str, executions.loc[bad, "outcome"].unique()))
         raise InputError(source, f"outcome must be one of {list(OUTCOMES)}, got {values}", key="outcome")
-    kept = executions.loc[executions["outcome"] != "excluded", list(ID_COLUMNS) + ["outcome"]].copy()
+    vote = voting_outcome(executions, policy, source)
+    tilt = executions["gravity_tilt_deg"] if "gravity_tilt_deg" in executions.columns else 0.0
+    kept = executions[list(ID_COLUMNS)].assign(gravity_tilt_deg=tilt, outcome=vote)
+    kept = kept.loc[kept["outcome"] != "excluded"].copy()
     stable = (kept["outcome"] == "stable").astype(np.int64)
     g = stable.groupby(kept["grasp_id"])
     n_stable = g.transform("sum")
     size = g.transform("size")
     category = np.where(n_stable == size, "robust", np.where(n_stable == 0, "futile", "fragile"))
-    out = kept[list(ID_COLUMNS)].copy()
+    out = kept[[*ID_COLUMNS, "gravity_tilt_deg"]].copy()
+    out["gravity_tilt_deg"] = out["gravity_tilt_deg"].astype(np.float64)
     out["binary"] = kept["outcome"].to_numpy()
     out["category"] = category
     out["cluster_size"] = size.to_numpy()
+    out["votes"] = size.to_numpy()
+    out["success_rate"] = (n_stable / size).to_numpy(dtype=float)
+    lo, hi = wilson_interval(n_stable.to_numpy(), size.to_numpy())
+    out["ci_low"], out["ci_high"] = lo, hi
+    out = out[out["votes"] >= int(min_votes)]
     return out.reset_index(drop=True)
 
 
-def label_summary(executions: pd.DataFrame, labelled: pd.DataFrame | None = None) -> dict[str, pd.DataFrame]:
+def label_summary(executions: pd.DataFrame, labelled: pd.DataFrame | None = None, policy: str = "paper",
+                  min_votes: int = 1) -> dict[str, pd.DataFrame]:
     """Count labels per hand and object, and excluded executions by failure mode.
 
     Parameters
@@ -97,21 +167,21 @@ def label_summary(executions: pd.DataFrame, labelled: pd.DataFrame | None = None
     -------
     dict of DataFrame
         ``"labels"``: per (hand, object): candidates, clusters per category,
-        executions per category, stable/unstable executions, excluded executions and
-        ``all_excluded_clusters`` (grasps that yield no rows), plus a ``TOTAL`` row
+        executions per category, stable/unstable executions, excluded executions,
+        ``all_excluded_clusters`` (grasps without a vote) and ``short_clusters`` (grasps
+        with 1 to ``min_votes`` - 1 votes, left out of the dataset), plus a ``TOTAL`` row
         per hand. ``"excluded"``: per (hand, object, failure_mode): excluded executions.
     """
     if labelled is None:
-        labelled = label_clusters(executions)
+        labelled = label_clusters(executions, policy=policy, min_votes=min_votes)
     keys = ["hand", "object"]
     cand = executions.groupby(keys)["grasp_id"].nunique().rename("candidates")
-    excl = executions[executions["outcome"] == "excluded"]
+    excl = executions[voting_outcome(executions, policy) == "excluded"]
     n_excl = excl.groupby(keys).size().rename("excluded_executions")
-    voting = set(labelled["grasp_id"])
-    all_excl = (
-        executions.loc[~executions["grasp_id"].isin(voting)].groupby(keys)["grasp_id"].nunique()
-        .rename("all_excluded_clusters")
-    )
+    votes = cluster_votes(executions, policy)
+    all_excl = votes[votes["votes"] == 0].groupby(keys)["grasp_id"].nunique().rename("all_excluded_clusters")
+    short = votes[(votes["votes"] > 0) & (votes["votes"] < min_votes)].groupby(keys)["grasp_id"].nunique() \
+        .rename("short_clusters")
     clusters = labelled.drop_duplicates("grasp_id")
     ccl = clusters.groupby(keys)["category"].value_counts().unstack(fill_value=0)
     ccl = ccl.reindex(columns=list(CATEGORIES), fill_value=0).add_suffix("_clusters")
@@ -119,7 +189,8 @@ def label_summary(executions: pd.DataFrame, labelled: pd.DataFrame | None = None
     ecl = ecl.reindex(columns=list(CATEGORIES), fill_value=0).add_suffix("_executions")
     bcl = labelled.groupby(keys)["binary"].value_counts().unstack(fill_value=0)
     bcl = bcl.reindex(columns=list(BINARY), fill_value=0).add_suffix("_executions")
-    table = pd.concat([cand, ccl, ecl, bcl, n_excl, all_excl], axis=1).fillna(0).astype(np.int64)
+    table = pd.concat([cand, ccl, ecl, bcl, n_excl, all_excl, short], axis=1)
+    table = table.reindex(columns=[*table.columns]).fillna(0).astype(np.int64)
     table = table.reset_index()
     totals = table.groupby("hand", as_index=False).sum(numeric_only=True)
     totals.insert(1, "object", "TOTAL")
@@ -140,6 +211,8 @@ def build_dataset(
     executions_list: Sequence[pd.DataFrame],
     metrics_list: Sequence[pd.DataFrame],
     sources: Sequence[str] | None = None,
+    policy: str = "paper",
+    min_votes: int = 1,
 ) -> tuple[pd.DataFrame, dict[str, pd.DataFrame]]:
     """Join labelled executions with the normalised metrics of their candidates.
 
@@ -152,12 +225,18 @@ def build_dataset(
         the extras ``epsilon_norm, force_closure, n_contacts``.
     sources : sequence of str, optional
         Names (paths) of the executions tables, for error messages.
+    policy : str
+        Exclusion policy (``paper`` or ``outcome``).
+    min_votes : int
+        Clusters with fewer votes are left out (counted as ``short_clusters``).
 
     Returns
     -------
     dataset : DataFrame
-        One row per non-excluded execution: ``grasp_id, hand, object, trial,
-        stable_pose, weight_variant``, the features, ``binary``, ``category``.
+        One row per voting execution of a cluster with at least ``min_votes`` votes:
+        ``grasp_id, hand, object, trial, stable_pose, weight_variant, gravity_tilt_deg``,
+        the features, ``binary``, ``category``, ``votes``, ``success_rate``,
+        ``ci_low``, ``ci_high``.
     summary : dict of DataFrame
         As :func:`label_summary`.
 
@@ -174,7 +253,8 @@ def build_dataset(
         _require(e, (*ID_COLUMNS, "outcome"), s)
     # Label the union: a cluster is all executions of a grasp_id, wherever they sit.
     executions = pd.concat(executions_list, ignore_index=True)
-    labelled = label_clusters(executions, source=", ".join(sources) if len(sources) < 4 else "executions")
+    labelled = label_clusters(executions, source=", ".join(sources) if len(sources) < 4 else "executions",
+                              policy=policy, min_votes=min_votes)
     features = [*SEVEN_NORM, *EXTRAS]
     metrics = pd.concat(metrics_list, ignore_index=True) if metrics_list else pd.DataFrame()
     _require(metrics, ["grasp_id", *features], "metrics")
@@ -190,12 +270,13 @@ def build_dataset(
     dataset = labelled.merge(metrics[["grasp_id", *features]], on="grasp_id", how="left", validate="many_to_one")
     dataset["force_closure"] = dataset["force_closure"].astype(np.float64)
     dataset["n_contacts"] = dataset["n_contacts"].astype(np.float64)
-    cols = [*ID_COLUMNS, *features, "binary", "category"]
+    cols = [*ID_COLUMNS, "gravity_tilt_deg", *features, "binary", "category", *CLUSTER_COLUMNS]
     dataset = dataset[cols]
-    return dataset, label_summary(executions, labelled)
+    return dataset, label_summary(executions, labelled, policy=policy, min_votes=min_votes)
 
 
-def run_build_dataset(executions_paths, metrics_paths, out_dataset, out_labels, out_excluded, *, log=None):
+def run_build_dataset(executions_paths, metrics_paths, out_dataset, out_labels, out_excluded, *, log=None,
+                      policy: str = "paper", min_votes: int = 1):
     """Workflow entry: ``results/datasets/{dataset}.parquet`` and its two summary tables."""
     import logging
 
@@ -204,9 +285,19 @@ def run_build_dataset(executions_paths, metrics_paths, out_dataset, out_labels, 
     log = log or logging.getLogger(__name__)
     executions = [read_parquet(p) for p in executions_paths]
     metrics = [read_parquet(p) for p in metrics_paths]
-    dataset, summary = build_dataset(executions, metrics, sources=[str(p) for p in executions_paths])
+    dataset, summary = build_dataset(executions, metrics, sources=[str(p) for p in executions_paths],
+                                     policy=policy, min_votes=min_votes)
     n_exec = sum(len(e) for e in executions)
-    log.info("%d executions -> %d dataset rows (%d excluded)", n_exec, len(dataset), n_exec - len(dataset))
+    log.info("policy %s: %d executions -> %d dataset rows (%d excluded or in short clusters)", policy, n_exec,
+             len(dataset), n_exec - len(dataset))
+    labels = summary["labels"]
+    totals = labels[labels["object"] == "TOTAL"]
+    for row in totals.itertuples(index=False):
+        log.info("%s: %d of %d clusters left out with fewer than min_votes %d votes (short_clusters), %d without a "
+                 "vote", row.hand, row.short_clusters, row.candidates, min_votes, row.all_excluded_clusters)
+    if len(dataset):
+        per = dataset.drop_duplicates("grasp_id").groupby("hand")["votes"].median()
+        log.info("median votes per cluster: %s", per.to_dict())
     log.info("labels per hand and object:\n%s", summary["labels"].to_string(index=False))
     log.info("excluded by failure mode:\n%s", summary["excluded"].to_string(index=False))
     write_parquet(dataset, out_dataset)

@@ -137,3 +137,79 @@ def test_seven_agrees_with_the_metrics_module():
     if not hasattr(metrics, "SEVEN"):
         pytest.skip("graspqm.metrics.SEVEN not defined yet")
     assert tuple(metrics.SEVEN) == SEVEN
+
+
+def test_wilson_interval_matches_hand_computed_values():
+    from graspqm.labels import wilson_interval
+
+    lo, hi = wilson_interval([8, 5, 0], [8, 10, 4])
+    # 8/8: lower = 1 / (1 + z^2/8) with z = 1.95996; 5/10: 0.5 -+ 0.2634; 0/4: upper = (z^2/4) / (1 + z^2/4)
+    assert lo == pytest.approx([0.6756, 0.2366, 0.0], abs=1e-4)
+    assert hi == pytest.approx([1.0, 0.7634, 0.4899], abs=1e-4)
+    lo90, _ = wilson_interval([8], [8], confidence=0.90)
+    assert lo90[0] == pytest.approx(1 / (1 + 1.644854**2 / 8), abs=1e-6)
+
+
+def test_dataset_rows_carry_votes_success_rate_and_interval(executions):
+    ids = sorted(executions["grasp_id"].unique())
+    dataset, _ = build_dataset([executions], [_metrics(ids)])
+    g2 = dataset[dataset["grasp_id"] == "g:box:2"]
+    assert set(g2["votes"]) == {4} and g2["success_rate"].iloc[0] == pytest.approx(0.75)
+    assert g2["ci_low"].iloc[0] < 0.75 < g2["ci_high"].iloc[0]
+    assert {"gravity_tilt_deg", "votes", "success_rate", "ci_low", "ci_high"} <= set(dataset.columns)
+
+
+def _policy_rows():
+    # one noisy trial that touched on the way and held when run on; one dropped while closing;
+    # a nominal collision; a broken simulation; two plain votes
+    return pd.DataFrame({
+        "grasp_id": "g:box:7", "hand": "barrett", "object": "box", "trial": range(6), "stable_pose": 0,
+        "weight_variant": "light", "nominal": [False, False, True, False, False, False],
+        "outcome": ["excluded", "excluded", "excluded", "excluded", "stable", "stable"],
+        "failure_mode": ["approach_collision", "dropped_while_closing", "table_collision", "unstable_simulation",
+                         "", ""],
+        "final_outcome": ["stable", "excluded", "excluded", "excluded", "stable", "stable"],
+    })
+
+
+def test_outcome_policy_scores_run_on_trials_and_dropped_while_closing_as_unstable():
+    from graspqm.labels import voting_outcome
+
+    ex = _policy_rows()
+    assert list(voting_outcome(ex, "paper")) == list(ex["outcome"])
+    assert list(voting_outcome(ex, "outcome")) == ["stable", "unstable", "excluded", "excluded", "stable", "stable"]
+    paper = label_clusters(ex, policy="paper")
+    outcome = label_clusters(ex, policy="outcome")
+    assert set(paper["category"]) == {"robust"} and set(paper["votes"]) == {2}
+    assert set(outcome["category"]) == {"fragile"} and set(outcome["votes"]) == {4}
+    with pytest.raises(InputError, match="exclusion_policy"):
+        label_clusters(ex, policy="lenient")
+
+
+def test_clusters_short_of_min_votes_are_left_out_and_counted(executions):
+    ids = sorted(executions["grasp_id"].unique())
+    dataset, summary = build_dataset([executions], [_metrics(ids)], min_votes=3)
+    # votes: box:0 3, box:1 2, box:2 4, box:3 1, mug:4 0, mug:5 2 -> box:1, box:3 and mug:5 are short
+    assert set(dataset["grasp_id"]) == {"g:box:0", "g:box:2"}
+    lab = summary["labels"].set_index(["hand", "object"])
+    assert lab.loc[("barrett", "box"), "short_clusters"] == 2
+    assert lab.loc[("barrett", "mug"), "short_clusters"] == 1
+    assert lab.loc[("barrett", "mug"), "all_excluded_clusters"] == 1
+    assert lab.loc[("barrett", "TOTAL"), "short_clusters"] == 3
+
+
+def test_build_dataset_logs_the_short_cluster_count(executions, tmp_path, caplog):
+    import logging
+
+    from graspqm.io import write_parquet
+    from graspqm.labels import run_build_dataset
+
+    ids = sorted(executions["grasp_id"].unique())
+    write_parquet(executions, tmp_path / "ex.parquet")
+    write_parquet(_metrics(ids), tmp_path / "m.parquet")
+    with caplog.at_level(logging.INFO):
+        ds, _ = run_build_dataset([tmp_path / "ex.parquet"], [tmp_path / "m.parquet"], tmp_path / "d.parquet",
+                                  tmp_path / "l.parquet", tmp_path / "x.parquet", min_votes=3,
+                                  log=logging.getLogger("test_labels"))
+    assert "barrett: 3 of 6 clusters left out with fewer than min_votes 3 votes" in caplog.text
+    assert (ds["votes"] >= 3).all()

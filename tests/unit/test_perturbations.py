@@ -62,3 +62,45 @@ def test_bad_perturbation_config_names_the_key():
     with pytest.raises(InputError, match="perturbations.friction_rel_sigma"):
         Perturbations.from_dict({"friction_rel_sigma": -0.1})
     assert Perturbations.from_dict({"pose_noise": {"rotation_deg": 5}}).rotation_rad == pytest.approx(math.radians(5))
+
+
+def test_common_random_numbers_every_variant_and_tilt_of_a_draw_has_the_same_noise():
+    pert = {"pose_noise": {"samples": 6}, "friction_rel_sigma": 0.1, "gravity_tilts_deg": [0, 45, 90]}
+    plan = plan_trials(["a"], [0, 1], VARIANTS, pert, seed=3)
+    cols = list(NOISE_COLUMNS)
+    for (pose, k), g in plan.groupby(["stable_pose", "noise_draw"]):
+        light, heavy = g[g["weight_variant"] == "light"], g[g["weight_variant"] == "heavy"]
+        assert np.array_equal(light[cols].to_numpy(), heavy[cols].to_numpy()), (pose, k)
+        # the friction spread is the same factor of each variant's own coefficient
+        assert light["friction"].iloc[0] / 0.5 == pytest.approx(heavy["friction"].iloc[0] / 0.4)
+        assert set(g["gravity_tilt_deg"]) == {[0.0, 45.0, 90.0][k % 3]}
+    # different poses and different draws are different streams
+    a0 = plan[(plan["stable_pose"] == 0) & (plan["noise_draw"] == 1)][cols].iloc[0].to_numpy()
+    a1 = plan[(plan["stable_pose"] == 1) & (plan["noise_draw"] == 1)][cols].iloc[0].to_numpy()
+    b0 = plan[(plan["stable_pose"] == 0) & (plan["noise_draw"] == 2)][cols].iloc[0].to_numpy()
+    assert not np.array_equal(a0, a1) and not np.array_equal(a0, b0)
+
+
+def test_redraws_continue_the_streams_whatever_else_is_planned():
+    pert = Perturbations.from_dict({"pose_noise": {"samples": 2}, "max_draws": 6})
+    base = plan_trials(["a"], [0], VARIANTS, pert, seed=4)
+    redraw = plan_trials(["a"], [0], VARIANTS, pert, seed=4, draws=[4])
+    alone = plan_trials(["a"], [0], {"heavy": 0.4}, pert, seed=4, draws=[4])
+    cols = list(NOISE_COLUMNS)
+    assert set(base["noise_draw"]) == {0, 1} and set(redraw["noise_draw"]) == {4}
+    assert np.array_equal(redraw.loc[redraw["weight_variant"] == "heavy", cols].to_numpy(), alone[cols].to_numpy())
+    # trial numbers leave room for every draw: unique over the planned draws and the redraws
+    every = plan_trials(["a"], [0, 1], VARIANTS, pert, seed=4, draws=range(6))
+    assert every["trial"].is_unique and every["trial"].max() == 2 * 2 * 6 - 1
+    assert (redraw["gravity_tilt_deg"] == 0.0).all()  # one tilt configured by default
+
+
+@pytest.mark.parametrize("d, key", [
+    ({"min_votes": 0}, "perturbations.min_votes"),
+    ({"max_draws": 1, "pose_noise": {"samples": 3}}, "perturbations.max_draws"),
+    ({"gravity_tilts_deg": [0, 200]}, "perturbations.gravity_tilts_deg"),
+    ({"gravity_tilts_deg": []}, "perturbations.gravity_tilts_deg"),
+])
+def test_bad_votes_or_tilts_name_the_key(d, key):
+    with pytest.raises(InputError, match=key.replace(".", r"\.")):
+        Perturbations.from_dict(d)

@@ -406,3 +406,69 @@ def test_unknown_closing_strategy_is_named():
     hand.closing = type(hand.closing)("magnetic", 0.01, 0.001)
     with pytest.raises(InputError, match="unknown closing strategy 'magnetic'"):
         make_controller(hand, np.ones(hand.n_q))
+
+
+def test_tilted_pose_turns_gravity_in_the_palm_frame_by_the_angle():
+    from graspqm.simulation.execute import tilted_pose
+
+    orn = tuple(Rotation.from_euler("xyz", [0.3, -0.7, 1.1]).as_quat())
+    pos, pivot = (0.1, 0.2, 0.3), (0.1, 0.25, 0.2)
+    new_pos, new_orn = tilted_pose(pos, orn, pivot, np.radians(45))
+    g = np.array([0.0, 0.0, -1.0])
+    before = Rotation.from_quat(orn).inv().apply(g)
+    after = Rotation.from_quat(new_orn).inv().apply(g)
+    assert np.degrees(np.arccos(np.clip(before @ after, -1, 1))) == pytest.approx(45.0, abs=1e-4)  # pybullet computes in float32
+    # the pivot keeps its place in the turned palm frame (the hand swings about the object's centre)
+    rel = Rotation.from_quat(orn).inv().apply(np.subtract(pivot, pos))
+    rel_new = Rotation.from_quat(new_orn).inv().apply(np.subtract(pivot, new_pos))
+    np.testing.assert_allclose(rel, rel_new, atol=1e-6)
+
+
+def test_a_gravity_tilt_turns_the_held_box_by_the_tilt_in_the_palm_frame(box, jaw):
+    t = trial(box, **CENTRED)
+    t.tilt = np.radians(45.0)
+    with World(box, jaw, Protocol.from_dict(FAST), ["light"]) as w:
+        rest = w.rest(0, "light")
+        row = execute(w, t, 0.06)
+        palm_end = w.palm_pose()[1]
+        obj_end = w.object_state()[0]
+    assert row["outcome"] == "stable" and row["last_phase"] == "hold"
+    grasp_orn = Rotation.from_quat(rest.obj_orn) * Rotation.from_quat(t.palm_quat)
+    g = np.array([0.0, 0.0, -1.0])
+    before = grasp_orn.inv().apply(g)
+    after = Rotation.from_quat(palm_end).inv().apply(g)
+    # the arm's constraint follows the commanded turn to within a degree
+    assert np.degrees(np.arccos(np.clip(before @ after, -1, 1))) == pytest.approx(45.0, abs=1.0)
+    assert obj_end[2] - rest.com_pos[2] > 0.03  # still up in the hand
+
+
+def test_redraw_rounds_reach_min_votes_and_do_not_depend_on_the_sharding(box, jaw):
+    cands = candidates(box, n=3)
+    # candidate 2 comes down on the box's top: every trial collides on the approach, it never gets a vote
+    pos, quat = palm_pose(box, height=CENTRED["height"], x=0.035)
+    cands.loc[2, ["px", "py", "pz", "qx", "qy", "qz", "qw"]] = [*pos, *quat]
+    pert = {"pose_noise": {"samples": 1, "translation_m": 0.002}, "min_votes": 3, "max_draws": 4,
+            "gravity_tilts_deg": [0, 30]}
+    pr = {**FAST, "run_on_collisions": False}
+    one = run_shard(cands, box, jaw, ["light"], 0, 1, pr, pert, 5)
+    two = pd.concat([run_shard(cands, box, jaw, ["light"], k, 2, pr, pert, 5) for k in range(2)])
+    two = two.sort_values(["candidate", "trial"]).reset_index(drop=True)
+    pd.testing.assert_frame_equal(one.drop(columns=list(TIMING_COLUMNS)), two.drop(columns=list(TIMING_COLUMNS)))
+    ran = one[one["failure_mode"] != "infeasible_pose"]
+    draws = ran.groupby("candidate")["noise_draw"].apply(list).to_dict()
+    assert draws[0] == [0, 1, 2] and draws[1] == [0, 1, 2]  # three votes, then stop
+    assert draws[2] == [0, 1, 2, 3]  # never a vote: up to max_draws
+    assert set(ran.loc[ran["noise_draw"] % 2 == 1, "gravity_tilt_deg"]) == {30.0}
+    assert (ran.loc[ran["noise_draw"] > 0, "noise_dx"] != 0).all()
+
+
+def test_a_noisy_trial_runs_on_through_its_approach_collision(box, jaw):
+    t = trial(box, height=CENTRED["height"], x=0.035)
+    with World(box, jaw, Protocol.from_dict(FAST), ["light"]) as w:
+        stop = execute(w, Trial(**{**t.__dict__, "nominal": True}), 0.06)
+        run_on = execute(w, t, 0.06)
+    assert (stop["outcome"], stop["failure_mode"], stop["final_outcome"]) == ("excluded", "approach_collision",
+                                                                              "excluded")
+    # the paper's exception is still recorded; the trial went on and was scored by its final state
+    assert (run_on["outcome"], run_on["failure_mode"]) == ("excluded", "approach_collision")
+    assert run_on["final_outcome"] in ("stable", "unstable") and run_on["steps"] > stop["steps"]

@@ -28,9 +28,9 @@ def test_default_config_dry_run_lists_jobs(tmp_path):
     assert counts["prepare_object"] == 9
     assert counts["check_hand"] == 2
     assert counts["sample_candidates"] == 11
-    # shards of at most 4,000 executions: a Barrett pair has at most 400 x 4 poses x 2 variants x 4 draws
-    # = 12,800 (4 shards), an SDH pair 300 x 4 x 1 x 4 = 4,800 (2 shards)
-    assert counts["simulate_shard"] == 2 * 4 + 9 * 2
+    # shards of about 4,000 planned executions: a Barrett pair plans 400 x 4 poses x 2 variants x 4 draws
+    # (min_votes 8 over 2 variants) = 12,800 (4 shards), an SDH pair 300 x 4 x 1 x 8 = 9,600 (3 shards)
+    assert counts["simulate_shard"] == 2 * 4 + 9 * 3
     assert counts["build_dataset"] == 3  # barrett, sdh, combined
     assert counts["init_mlflow"] == 1
 
@@ -85,13 +85,40 @@ def test_dataset_has_one_row_per_non_excluded_execution(tiny_run):
     ex = pd.concat([pd.read_parquet(workdir / f"results/{h}/{o}/executions.parquet")
                     for h, o in (("barrett", "bottle_047"), ("parallel_jaw", "lemon_003"))])
     combined = pd.read_parquet(workdir / "results/datasets/combined.parquet")
-    assert len(combined) == int((ex["outcome"] != "excluded").sum())
+    min_votes = yaml.safe_load((REPO / "config/tiny.yaml").read_text())["simulation"]["perturbations"]["min_votes"]
+    voting = ex[ex["outcome"] != "excluded"]
+    votes = voting.groupby("grasp_id").size()
+    enough = votes[votes >= min_votes].index
+    assert len(combined) == int(voting["grasp_id"].isin(enough).sum())  # the paper policy, the headline
+    assert (combined["votes"] >= min_votes).all()
+    labels = pd.read_parquet(workdir / "results/datasets/combined_labels.parquet")
+    short = labels[labels["object"] == "TOTAL"]["short_clusters"].sum()
+    assert short == int(((votes > 0) & (votes < min_votes)).sum())
+    log = (workdir / "logs/build_dataset/combined.log").read_text()
+    assert "left out with fewer than min_votes" in log
     assert set(combined["category"]) <= {"robust", "fragile", "futile"}
-    # a cluster's category agrees with its outcomes
+    # a cluster's category agrees with its outcomes, and its success rate with its votes
     for gid, g in combined.groupby("grasp_id"):
-        outs = set(ex.loc[(ex["grasp_id"] == gid) & (ex["outcome"] != "excluded"), "outcome"])
-        want = "robust" if outs == {"stable"} else "futile" if outs == {"unstable"} else "fragile"
+        outs = voting.loc[voting["grasp_id"] == gid, "outcome"]
+        want = "robust" if set(outs) == {"stable"} else "futile" if set(outs) == {"unstable"} else "fragile"
         assert set(g["category"]) == {want}
+        assert g["success_rate"].iloc[0] == pytest.approx((outs == "stable").mean())
+        assert g["ci_low"].iloc[0] <= g["success_rate"].iloc[0] <= g["ci_high"].iloc[0]
+
+
+def test_executions_record_draws_tilts_and_the_run_on_outcome(tiny_run):
+    workdir, _ = tiny_run
+    ex = pd.read_parquet(workdir / "results/barrett/bottle_047/executions.parquet")
+    assert {"noise_draw", "gravity_tilt_deg", "final_outcome", "final_failure_mode"} <= set(ex.columns)
+    ran = ex[ex["failure_mode"] != "infeasible_pose"]
+    assert set(ran["gravity_tilt_deg"]) <= {0.0, 45.0, 90.0}
+    assert (ran.loc[ran["noise_draw"] == 0, "gravity_tilt_deg"] == 0).all()
+    # common random numbers: both weight variants of a draw got the same noise
+    noise = ran.pivot_table(index=["grasp_id", "stable_pose", "noise_draw"], columns="weight_variant",
+                            values="noise_dx")
+    np.testing.assert_array_equal(noise["light"].to_numpy(), noise["heavy"].to_numpy())
+    sens = pd.read_csv(workdir / "results/tables/label_sensitivity.csv")
+    assert set(sens["policy"]) == {"paper", "outcome"} and "changed_vs_headline" in sens.columns
 
 
 def test_tables_carry_the_papers_columns_and_numbers(tiny_run):
@@ -146,7 +173,7 @@ def test_report_builds_with_every_figure(tiny_run):
     snakemake(workdir, "--report", "results/report.html")
     html = (workdir / "results/report.html").read_text(errors="ignore")
     assert len(html) > 50_000 and "metric_distributions" in html
-    for table in ("run_summary", "table1", "table2", "summary"):  # shown in the page, not only downloads
+    for table in ("run_summary", "table1", "table2", "summary", "label_sensitivity"):  # shown in the page
         assert f"results/tables/{table}.html" in html, table
         page = (workdir / f"results/tables/{table}.html").read_text()
         csv = workdir / f"results/tables/{table}.csv"
@@ -186,6 +213,12 @@ def test_rerun_after_completion_has_nothing_to_do(tiny_run):
     (lambda c: c["hands"]["barrett"]["objects"].update(bottle_047=["light", "medium"]),
      "hands.barrett.objects.bottle_047", "weight variant 'medium' is not defined"),
     (lambda c: c.update(sed=c.pop("seed")), "sed", "did you mean 'seed'"),
+    (lambda c: c["simulation"]["perturbations"].update(min_votes=0), "simulation.perturbations.min_votes",
+     "less than the minimum of 1"),
+    (lambda c: c["simulation"]["perturbations"].update(gravity_tilts_deg=[0, 200]),
+     "simulation.perturbations.gravity_tilts_deg.1", "greater than the maximum of 180"),
+    (lambda c: c["simulation"].update(exclusion_policy="lenient"), "simulation.exclusion_policy",
+     "is not one of ['paper', 'outcome']"),
 ])
 def test_a_bad_config_stops_the_dry_run_with_one_short_message(tmp_path, edit, key, problem):
     cfg = yaml.safe_load((REPO / "config/tiny.yaml").read_text())

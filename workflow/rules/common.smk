@@ -137,14 +137,13 @@ def pairs_of_dataset(dataset, pattern):
 
 
 def executions_bound(hand, obj):
-    """Most executions a hand x object can have, known before any job runs: every accepted candidate
-    in every kept stable pose, weight variant and pose-noise draw."""
-    return (
-        candidates_of(hand)["n_accepted"]
-        * config["object_prep"]["max_stable_poses"]
-        * len(config["hands"][hand]["objects"][obj])
-        * config["simulation"]["perturbations"]["pose_noise"]["samples"]
-    )
+    """Planned executions of a hand x object, known before any job runs: every accepted candidate in
+    every kept stable pose and weight variant, times the draws it takes to reach min_votes when nothing
+    is excluded (at least pose_noise.samples); redraws for excluded trials come on top (docs/scaling.md)."""
+    pert = config["simulation"]["perturbations"]
+    n_variants = len(config["hands"][hand]["objects"][obj])
+    draws = max(pert["pose_noise"]["samples"], math.ceil(pert["min_votes"] / n_variants))
+    return candidates_of(hand)["n_accepted"] * config["object_prep"]["max_stable_poses"] * n_variants * draws
 
 
 def n_shards(hand, obj):
@@ -207,6 +206,7 @@ def all_targets():
     targets += ["results/tables/table1.md", "results/tables/table2.md", "results/tables/summary.md"]
     targets += list(FIGURES.values()) + ["results/tables/run_summary.md"]
     targets += ["results/tables/plan_vs_execution.md", "results/figures/metric_success_auc.png"]
+    targets += ["results/tables/label_sensitivity.md"]
     targets += expand("results/figures/grasps_{hand}.png", hand=HANDS)
     targets += [f"results/figures/execution_{HANDS[0]}.gif"]
     return targets

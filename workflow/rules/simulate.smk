@@ -19,6 +19,7 @@ rule simulate_shard:
         perturbations=canonical(config["simulation"]["perturbations"]),
         variants=weight_variants,
         seed=config["seed"],
+        exclusion_policy=config["simulation"]["exclusion_policy"],
     log:
         "logs/simulate_shard/{hand}/{object}/{shard}-of-{n}.log",
     threads: 1

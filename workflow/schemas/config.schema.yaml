@@ -192,6 +192,17 @@ properties:
           ceil(n_accepted x max_stable_poses x weight variants x pose-noise samples / this) shards, an
           upper bound on its executions known before any job runs; candidate k goes to shard k mod that.
           4,000 is about 2 minutes of one core (docs/scaling.md), so a 1M-execution study makes about 250 shards.
+      exclusion_policy:
+        type: string
+        enum: [paper, outcome]
+        default: paper
+        description: >
+          Which protocol exceptions keep an execution from voting (docs/simulation.md, "Exclusion policies").
+          paper: the paper's (approach/table collision, object unstable before the grasp, dropped while
+          closing); outcome: noisy trials that touched on the way are scored by their final state and
+          dropped_while_closing is unstable; only nominal collisions, infeasible poses, an object moving
+          before the grasp and unstable_simulation stay excluded. The headline datasets and tables use it;
+          results/tables/label_sensitivity shows both.
       shards:
         type: [integer, "null"]
         minimum: 1
@@ -211,6 +222,9 @@ properties:
           hold_seconds: {type: number, minimum: 0, default: 3.0, description: "Hold after the lift, s (paper 3 s)."}
           grip_scale: {type: number, exclusiveMinimum: 0, default: 1.0, description: "Multiplies the real hands' force/torque caps; never tuned to a label mix."}
           early_exit: {type: boolean, default: true, description: "Stop a trial once its outcome is settled."}
+          run_on_collisions: {type: boolean, default: true, description: "A noisy trial runs on through an approach/table collision and records its final state (final_outcome) for the outcome exclusion policy; false: it stops there (the outcome policy then excludes it too)."}
+          tilt_speed_deg: {type: number, exclusiveMinimum: 0, default: 90.0, description: "Mean speed of the palm's turn of a gravity tilt, deg/s (minimum-jerk path)."}
+          tilt_settle_seconds: {type: number, minimum: 0, default: 0.25, description: "After the turn, this long before the hold's clock starts, s."}
           close_control_every: {type: integer, minimum: 1, default: 1, description: "Physics steps per closing-controller tick (touches are seen every tick)."}
           close_slow_zone_mm: {type: number, minimum: 0, default: 10.0, description: "A finger this close to the object slows down while closing, mm."}
           close_creep: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.1, description: "Slowest closing speed near the object, fraction of the joint's speed."}
@@ -233,6 +247,29 @@ properties:
               translation_m: {type: number, minimum: 0, default: 0.005, description: "Sigma per palm axis, m (Dex-Net about 5 mm)."}
               rotation_deg: {type: number, minimum: 0, default: 5.0, description: "Sigma per rotation-vector component, degrees."}
           friction_rel_sigma: {type: number, minimum: 0, default: 0.0, description: "Relative sigma of the finger-object friction (0 = off)."}
+          min_votes:
+            type: integer
+            minimum: 1
+            default: 8
+            description: >
+              Voting executions each cluster (candidate) should get: after pose_noise.samples draws per
+              (stable pose, weight variant) more draws are run, one round over every feasible pose and
+              variant at a time, while the cluster has fewer votes under exclusion_policy (up to max_draws).
+              Clusters still short are counted (short_clusters) and left out of the datasets.
+          max_draws:
+            type: integer
+            minimum: 0
+            default: 16
+            description: Most draws per (stable pose, weight variant), redraws included (0 = pose_noise.samples; else >= it).
+          gravity_tilts_deg:
+            type: array
+            minItems: 1
+            items: {type: number, minimum: 0, maximum: 180}
+            default: [0, 45, 90]
+            description: >
+              Hold-phase gravity tilts, deg: after the lift the palm turns by the tilt about a horizontal axis
+              through the object's centre of mass and holds. Draw k gets tilt k mod n (the nominal draw 0 the
+              first), the same for every weight variant.
           nominal_first: {type: boolean, default: true, description: "The first draw of each (pose, variant) is the nominal grasp."}
 
   datasets:

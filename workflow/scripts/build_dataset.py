@@ -11,4 +11,6 @@ run_build_dataset(
     snakemake.output.labels,  # noqa: F821
     snakemake.output.excluded,  # noqa: F821
     log=log,
+    policy=snakemake.params.policy,  # noqa: F821
+    min_votes=snakemake.params.min_votes,  # noqa: F821
 )

@@ -17,5 +17,6 @@ run_simulate_shard(
     protocol=snakemake.params.protocol,  # noqa: F821
     perturbations=snakemake.params.perturbations,  # noqa: F821
     seed=snakemake.params.seed,  # noqa: F821
+    exclusion_policy=snakemake.params.exclusion_policy,  # noqa: F821
     log=log,
 )
