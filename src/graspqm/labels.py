@@ -94,7 +94,7 @@ def _require(df: pd.DataFrame, columns: Sequence[str], what: str) -> None:
 
 
 def label_clusters(executions: pd.DataFrame, source: str = "executions", policy: str = "paper",
-                   min_votes: int = 1) -> pd.DataFrame:
+                   min_votes: int = 1, settle_fragile: bool = False) -> pd.DataFrame:
     """Label every voting execution with its binary outcome and its cluster's category.
 
     Parameters
@@ -110,6 +110,9 @@ def label_clusters(executions: pd.DataFrame, source: str = "executions", policy:
     min_votes : int
         Clusters with fewer voting executions yield no rows (count them with
         :func:`cluster_votes`).
+    settle_fragile : bool
+        A Fragile cluster is kept below ``min_votes`` (the simulation stopped drawing
+        once it was Fragile whatever followed: ``perturbations.settle_fragile``).
 
     Returns
     -------
@@ -148,12 +151,15 @@ def label_clusters(executions: pd.DataFrame, source: str = "executions", policy:
     out["success_rate"] = (n_stable / size).to_numpy(dtype=float)
     lo, hi = wilson_interval(n_stable.to_numpy(), size.to_numpy())
     out["ci_low"], out["ci_high"] = lo, hi
-    out = out[out["votes"] >= int(min_votes)]
+    keep = out["votes"] >= int(min_votes)
+    if settle_fragile:
+        keep |= out["category"] == "fragile"
+    out = out[keep]
     return out.reset_index(drop=True)
 
 
 def label_summary(executions: pd.DataFrame, labelled: pd.DataFrame | None = None, policy: str = "paper",
-                  min_votes: int = 1) -> dict[str, pd.DataFrame]:
+                  min_votes: int = 1, settle_fragile: bool = False) -> dict[str, pd.DataFrame]:
     """Count labels per hand and object, and excluded executions by failure mode.
 
     Parameters
@@ -173,15 +179,17 @@ def label_summary(executions: pd.DataFrame, labelled: pd.DataFrame | None = None
         per hand. ``"excluded"``: per (hand, object, failure_mode): excluded executions.
     """
     if labelled is None:
-        labelled = label_clusters(executions, policy=policy, min_votes=min_votes)
+        labelled = label_clusters(executions, policy=policy, min_votes=min_votes, settle_fragile=settle_fragile)
     keys = ["hand", "object"]
     cand = executions.groupby(keys)["grasp_id"].nunique().rename("candidates")
     excl = executions[voting_outcome(executions, policy) == "excluded"]
     n_excl = excl.groupby(keys).size().rename("excluded_executions")
     votes = cluster_votes(executions, policy)
     all_excl = votes[votes["votes"] == 0].groupby(keys)["grasp_id"].nunique().rename("all_excluded_clusters")
-    short = votes[(votes["votes"] > 0) & (votes["votes"] < min_votes)].groupby(keys)["grasp_id"].nunique() \
-        .rename("short_clusters")
+    is_short = (votes["votes"] > 0) & (votes["votes"] < min_votes)
+    if settle_fragile:
+        is_short &= (votes["stable"] == 0) | (votes["stable"] == votes["votes"])
+    short = votes[is_short].groupby(keys)["grasp_id"].nunique().rename("short_clusters")
     clusters = labelled.drop_duplicates("grasp_id")
     ccl = clusters.groupby(keys)["category"].value_counts().unstack(fill_value=0)
     ccl = ccl.reindex(columns=list(CATEGORIES), fill_value=0).add_suffix("_clusters")
@@ -213,6 +221,7 @@ def build_dataset(
     sources: Sequence[str] | None = None,
     policy: str = "paper",
     min_votes: int = 1,
+    settle_fragile: bool = False,
 ) -> tuple[pd.DataFrame, dict[str, pd.DataFrame]]:
     """Join labelled executions with the normalised metrics of their candidates.
 
@@ -229,6 +238,8 @@ def build_dataset(
         Exclusion policy (``paper`` or ``outcome``).
     min_votes : int
         Clusters with fewer votes are left out (counted as ``short_clusters``).
+    settle_fragile : bool
+        Fragile clusters are kept below ``min_votes`` (see :func:`label_clusters`).
 
     Returns
     -------
@@ -254,7 +265,7 @@ def build_dataset(
     # Label the union: a cluster is all executions of a grasp_id, wherever they sit.
     executions = pd.concat(executions_list, ignore_index=True)
     labelled = label_clusters(executions, source=", ".join(sources) if len(sources) < 4 else "executions",
-                              policy=policy, min_votes=min_votes)
+                              policy=policy, min_votes=min_votes, settle_fragile=settle_fragile)
     features = [*SEVEN_NORM, *EXTRAS]
     metrics = pd.concat(metrics_list, ignore_index=True) if metrics_list else pd.DataFrame()
     _require(metrics, ["grasp_id", *features], "metrics")
@@ -272,11 +283,12 @@ def build_dataset(
     dataset["n_contacts"] = dataset["n_contacts"].astype(np.float64)
     cols = [*ID_COLUMNS, "gravity_tilt_deg", *features, "binary", "category", *CLUSTER_COLUMNS]
     dataset = dataset[cols]
-    return dataset, label_summary(executions, labelled, policy=policy, min_votes=min_votes)
+    return dataset, label_summary(executions, labelled, policy=policy, min_votes=min_votes,
+                                  settle_fragile=settle_fragile)
 
 
 def run_build_dataset(executions_paths, metrics_paths, out_dataset, out_labels, out_excluded, *, log=None,
-                      policy: str = "paper", min_votes: int = 1):
+                      policy: str = "paper", min_votes: int = 1, settle_fragile: bool = False):
     """Workflow entry: ``results/datasets/{dataset}.parquet`` and its two summary tables."""
     import logging
 
@@ -286,7 +298,7 @@ def run_build_dataset(executions_paths, metrics_paths, out_dataset, out_labels, 
     executions = [read_parquet(p) for p in executions_paths]
     metrics = [read_parquet(p) for p in metrics_paths]
     dataset, summary = build_dataset(executions, metrics, sources=[str(p) for p in executions_paths],
-                                     policy=policy, min_votes=min_votes)
+                                     policy=policy, min_votes=min_votes, settle_fragile=settle_fragile)
     n_exec = sum(len(e) for e in executions)
     log.info("policy %s: %d executions -> %d dataset rows (%d excluded or in short clusters)", policy, n_exec,
              len(dataset), n_exec - len(dataset))

@@ -64,6 +64,9 @@ class Perturbations:
         Most draws per (pose, variant), the redraws included (>= samples; 0 = samples).
     gravity_tilts_deg : tuple of float
         Hold-phase gravity tilts (deg, in [0, 180]); draw k gets ``[k mod n]``.
+    settle_fragile : bool
+        Stop drawing once the cluster has a stable and an unstable vote (it is Fragile
+        whatever follows), even below ``min_votes``.
     """
 
     samples: int = 1
@@ -74,6 +77,7 @@ class Perturbations:
     min_votes: int = 1
     max_draws: int = 0
     gravity_tilts_deg: tuple = (0.0,)
+    settle_fragile: bool = False
 
     @property
     def draws_cap(self) -> int:
@@ -93,7 +97,8 @@ class Perturbations:
              friction_rel_sigma: 0, nominal_first: true}
         """
         d = dict(d or {})
-        known = {"pose_noise", "friction_rel_sigma", "nominal_first", "min_votes", "max_draws", "gravity_tilts_deg"}
+        known = {"pose_noise", "friction_rel_sigma", "nominal_first", "min_votes", "max_draws", "gravity_tilts_deg",
+                 "settle_fragile"}
         unknown = set(d) - known
         if unknown:
             raise InputError(source, f"unknown keys {sorted(unknown)}; known: {', '.join(sorted(known))}",
@@ -132,9 +137,12 @@ class Perturbations:
                 isinstance(t, bool) or not isinstance(t, (int, float)) or not (0.0 <= t <= 180.0) for t in tilts):
             raise InputError(source, f"expected a non-empty list of angles in [0, 180] deg, got {tilts!r}",
                              key="perturbations.gravity_tilts_deg")
+        settle = d.get("settle_fragile", cls.settle_fragile)
+        if not isinstance(settle, bool):
+            raise InputError(source, f"expected true or false, got {settle!r}", key="perturbations.settle_fragile")
         return cls(samples, values["translation_m"], math.radians(values["rotation_deg"]),
                    values["friction_rel_sigma"], nominal, ints["min_votes"], ints["max_draws"],
-                   tuple(float(t) for t in tilts))
+                   tuple(float(t) for t in tilts), settle)
 
 
 def draw_noise(grasp_id: str, pose: int, k: int, pert: Perturbations, seed: int) -> tuple[np.ndarray, float, bool]:

@@ -65,6 +65,7 @@ def label_sensitivity(
     headline: str = "paper",
     policies: Sequence[str] = ("paper", "outcome"),
     min_votes: int = 1,
+    settle_fragile: bool = False,
     table2_dataset: str = "combined",
     table2_hands: Sequence[str] | None = None,
     seed: int = 0,
@@ -88,7 +89,8 @@ def label_sensitivity(
     ex = pd.concat(list(executions), ignore_index=True)
     hands = sorted(ex["hand"].unique())
     table2_hands = list(table2_hands) if table2_hands is not None else hands
-    datasets = {pol: build_dataset([ex], list(metrics), policy=pol, min_votes=min_votes) for pol in policies}
+    datasets = {pol: build_dataset([ex], list(metrics), policy=pol, min_votes=min_votes,
+                                   settle_fragile=settle_fragile) for pol in policies}
     rows = []
     scopes = [(h, [h]) for h in hands]
     if table2_dataset not in hands:
@@ -128,14 +130,16 @@ def sensitivity_markdown(table: pd.DataFrame, headline: str, note: str = "") -> 
     return head + markdown_table(t) + ("\n\n" + note if note else "") + "\n"
 
 
-def run_label_sensitivity(executions_paths, metrics_paths, out_csv, out_md, out_html=None, *, headline, min_votes, seed,
+def run_label_sensitivity(executions_paths, metrics_paths, out_csv, out_md, out_html=None, *, headline, min_votes,
+                          seed, settle_fragile=False,
                           cv_folds, test_size, table2_dataset, table2_hands, grids=None, log=None):
     """Workflow entry: ``results/tables/label_sensitivity.{csv,md}``."""
     from .io import read_parquet, write_text
 
     log = log or LOG
     table = label_sensitivity([read_parquet(p) for p in executions_paths], [read_parquet(p) for p in metrics_paths],
-                              headline=headline, min_votes=min_votes, table2_dataset=table2_dataset,
+                              headline=headline, min_votes=min_votes, settle_fragile=settle_fragile,
+                              table2_dataset=table2_dataset,
                               table2_hands=table2_hands, seed=seed, cv_folds=cv_folds, test_size=test_size,
                               grids=grids)
     log.info("label sensitivity:\n%s", table.to_string(index=False))

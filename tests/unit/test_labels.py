@@ -213,3 +213,11 @@ def test_build_dataset_logs_the_short_cluster_count(executions, tmp_path, caplog
                                   log=logging.getLogger("test_labels"))
     assert "barrett: 3 of 6 clusters left out with fewer than min_votes 3 votes" in caplog.text
     assert (ds["votes"] >= 3).all()
+
+
+def test_settle_fragile_keeps_fragile_clusters_below_min_votes(executions):
+    ids = sorted(executions["grasp_id"].unique())
+    dataset, summary = build_dataset([executions], [_metrics(ids)], min_votes=3, settle_fragile=True)
+    # mug:5 (stable + unstable, 2 votes) is Fragile whatever more votes say: kept; box:1 and box:3 stay short
+    assert set(dataset["grasp_id"]) == {"g:box:0", "g:box:2", "g:mug:5"}
+    assert summary["labels"].set_index(["hand", "object"]).loc[("barrett", "TOTAL"), "short_clusters"] == 2

@@ -16,6 +16,7 @@ rule build_dataset:
     params:
         policy=config["simulation"]["exclusion_policy"],
         min_votes=config["simulation"]["perturbations"]["min_votes"],
+        settle_fragile=config["simulation"]["perturbations"]["settle_fragile"],
     log:
         "logs/build_dataset/{dataset}.log",
     script:
@@ -33,6 +34,7 @@ rule label_sensitivity:
     params:
         headline=config["simulation"]["exclusion_policy"],
         min_votes=config["simulation"]["perturbations"]["min_votes"],
+        settle_fragile=config["simulation"]["perturbations"]["settle_fragile"],
         seed=config["seed"],
         cv_folds=config["models"]["cv_folds"],
         test_size=config["models"]["test_size"],

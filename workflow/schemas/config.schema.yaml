@@ -261,6 +261,13 @@ properties:
             minimum: 0
             default: 16
             description: Most draws per (stable pose, weight variant), redraws included (0 = pose_noise.samples; else >= it).
+          settle_fragile:
+            type: boolean
+            default: false
+            description: >
+              Stop drawing a cluster's votes once it has a stable and an unstable one (it is Fragile whatever
+              follows), even below min_votes; such clusters stay in the datasets with fewer votes (a wider
+              success-rate interval). Saves physics; off by default so every dataset cluster has min_votes.
           gravity_tilts_deg:
             type: array
             minItems: 1

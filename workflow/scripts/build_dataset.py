@@ -13,4 +13,5 @@ run_build_dataset(
     log=log,
     policy=snakemake.params.policy,  # noqa: F821
     min_votes=snakemake.params.min_votes,  # noqa: F821
+    settle_fragile=snakemake.params.settle_fragile,  # noqa: F821
 )

@@ -10,7 +10,8 @@ same shard run twice, or the same trial in another shard count, gives the same r
 Draws (docs/simulation.md, "Perturbations"): a candidate is run one *round* at a time,
 round k being draw k in every feasible stable pose and weight variant; after at least
 ``samples`` rounds it stops as soon as its cluster has ``min_votes`` voting executions
-under the headline exclusion policy, or at ``max_draws`` rounds. Whether round k runs
+under the headline exclusion policy, or at ``max_draws`` rounds (with ``settle_fragile``
+also once it has a stable and an unstable vote: it is Fragile whatever follows). Whether round k runs
 depends on the candidate's own earlier rounds only, so sharding changes nothing.
 """
 
@@ -185,8 +186,9 @@ def run_shard(
                     stable += vote == "stable"
                     unstable += vote == "unstable"
                 votes = stable + unstable
-                if k + 1 >= pert.samples and votes >= pert.min_votes:
-                    break
+                if k + 1 >= pert.samples and (votes >= pert.min_votes
+                                              or (pert.settle_fragile and stable and unstable)):
+                    break  # enough votes, or (settle_fragile) Fragile whatever the next draws give
             now = time.perf_counter()
             if now - last_log >= 30.0 or ci + 1 == len(mine):
                 last_log = now
