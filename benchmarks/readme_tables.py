@@ -50,7 +50,8 @@ def main(argv=None) -> int:
         nonlocal n
         n += 1
         rel, _, heading = m.group("path").partition("#")
-        src = args.results / Path(rel).relative_to("results")
+        # results/...: the study's folder (--results); anything else (benchmarks/results/...) from the repo
+        src = args.results / Path(rel).relative_to("results") if rel.startswith("results/") else REPO / rel
         return f"{m.group(1)}{table_of(src, heading.replace('_', ' ') or None)}\n\n{stamp}\n{m.group(4)}"
 
     out = BLOCK.sub(fill, text)

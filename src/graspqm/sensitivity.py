@@ -2,7 +2,8 @@
 
 :func:`label_sensitivity` labels the same executions under every policy and reports,
 per scope (each hand, and the Table II dataset): the clusters, the Robust / Fragile /
-Futile shares, the median votes, the clusters left out for fewer than ``min_votes``
+Futile shares, the median and smallest votes, the share of clusters with votes under at
+least two gravity tilts (``two_tilts``), the clusters left out for fewer than ``min_votes``
 votes, the share of clusters (labelled under both) whose category differs from the
 headline policy's, and, for the Table II dataset, the test accuracy of the paper's two
 classifiers (grouped split, binary and 3-category labels) trained on each policy's
@@ -28,7 +29,10 @@ TABLE2_RUNS = (("knn", "binary"), ("tree", "binary"), ("knn", "category3"), ("tr
 def _shares(dataset: pd.DataFrame) -> dict:
     clusters = dataset.drop_duplicates("grasp_id")
     n = len(clusters)
-    out = {"clusters": n, "median_votes": float(clusters["votes"].median()) if n else float("nan")}
+    tilts = dataset.groupby("grasp_id")["gravity_tilt_deg"].nunique()
+    out = {"clusters": n, "median_votes": float(clusters["votes"].median()) if n else float("nan"),
+           "min_votes_seen": int(clusters["votes"].min()) if n else 0,
+           "two_tilts": float((tilts >= 2).mean()) if n else float("nan")}
     for c in CATEGORIES:
         out[c] = float((clusters["category"] == c).mean()) if n else float("nan")
     return out
