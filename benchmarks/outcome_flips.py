@@ -125,12 +125,13 @@ def main(argv=None) -> pd.DataFrame:
     ap.add_argument("--object")
     ap.add_argument("--configfile", type=Path)
     ap.add_argument("--n", type=int, help="first n candidates only (--chaos)")
+    ap.add_argument("--shift", type=float, default=1e-9, help="m the candidates move along x (--chaos; 1 nm)")
     ap.add_argument("--out", type=Path, help="write the table here as Markdown")
     ap.add_argument("--note", default="", help="a line saying what the two runs were")
     args = ap.parse_args(argv)
     if args.chaos:
-        table = chaos(args.a, args.hand, args.object, args.configfile, args.n)
-        args.b = f"--chaos --hand {args.hand} --object {args.object} --configfile {args.configfile}"
+        table = chaos(args.a, args.hand, args.object, args.configfile, args.n, args.shift)
+        args.b = f"--chaos --hand {args.hand} --object {args.object} --configfile {args.configfile} --shift {args.shift}"
     else:
         table = compare(args.a, args.b)
     from graspqm.report import markdown_table

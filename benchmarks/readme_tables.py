@@ -5,7 +5,10 @@ Each block of README.md between ``<!-- BEGIN results/tables/NAME.md -->`` and
 (``NAME.md#Heading`` takes the first table after the line ``## Heading``), followed
 by the commit and machine that made it. Nothing in those blocks is typed by hand.
 
-    .venv/bin/python benchmarks/readme_tables.py [--readme README.md] [--results results]
+    .venv/bin/python benchmarks/readme_tables.py [--readme README.md] [--results results] [--only PREFIX]
+
+``--only benchmarks/`` fills only the blocks whose path starts with the prefix (the
+benchmark tables, without a finished study).
 """
 
 from __future__ import annotations
@@ -39,6 +42,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--readme", type=Path, default=REPO / "README.md")
     ap.add_argument("--results", type=Path, default=REPO / "results")
+    ap.add_argument("--only", default="", help="fill only the blocks whose path starts with this")
     args = ap.parse_args(argv)
     commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip()
@@ -48,6 +52,8 @@ def main(argv=None) -> int:
 
     def fill(m: re.Match) -> str:
         nonlocal n
+        if not m.group("path").startswith(args.only):
+            return m.group(0)
         n += 1
         rel, _, heading = m.group("path").partition("#")
         # results/...: the study's folder (--results); anything else (benchmarks/results/...) from the repo

@@ -472,3 +472,13 @@ def test_a_noisy_trial_runs_on_through_its_approach_collision(box, jaw):
     # the paper's exception is still recorded; the trial went on and was scored by its final state
     assert (run_on["outcome"], run_on["failure_mode"]) == ("excluded", "approach_collision")
     assert run_on["final_outcome"] in ("stable", "unstable") and run_on["steps"] > stop["steps"]
+
+
+def test_protocol_reads_the_run_on_and_tilt_keys():
+    pr = Protocol.from_dict({"run_on_collisions": False, "tilt_speed_deg": 45, "tilt_settle_seconds": 0.1})
+    assert pr.run_on_collisions is False and pr.tilt_speed == pytest.approx(np.radians(45))
+    assert pr.to_config()["tilt_speed_deg"] == pytest.approx(45)
+    with pytest.raises(InputError, match="protocol.run_on_collisions"):
+        Protocol.from_dict({"run_on_collisions": "yes"})
+    with pytest.raises(InputError, match="protocol.tilt_speed"):
+        Protocol.from_dict({"tilt_speed_deg": 0})

@@ -224,7 +224,7 @@ properties:
           early_exit: {type: boolean, default: true, description: "Stop a trial once its outcome is settled."}
           run_on_collisions: {type: boolean, default: true, description: "A noisy trial runs on through an approach/table collision and records its final state (final_outcome) for the outcome exclusion policy; false: it stops there (the outcome policy then excludes it too)."}
           tilt_speed_deg: {type: number, exclusiveMinimum: 0, default: 90.0, description: "Mean speed of the palm's turn of a gravity tilt, deg/s (minimum-jerk path)."}
-          tilt_settle_seconds: {type: number, minimum: 0, default: 0.25, description: "After the turn, this long before the hold's clock starts, s."}
+          tilt_settle_seconds: {type: number, minimum: 0, default: 0.0, description: "After the turn, this long before the hold's clock starts, s (0: the hold's settled test already waits for 0.5 s at rest)."}
           close_control_every: {type: integer, minimum: 1, default: 1, description: "Physics steps per closing-controller tick (touches are seen every tick)."}
           close_slow_zone_mm: {type: number, minimum: 0, default: 10.0, description: "A finger this close to the object slows down while closing, mm."}
           close_creep: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.1, description: "Slowest closing speed near the object, fraction of the joint's speed."}

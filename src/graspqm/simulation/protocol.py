@@ -126,7 +126,7 @@ class Protocol:
     hold_settled: float = 0.5 * DEG     # ... and this (rad; config: hold_settled_deg), the joints within it too
     run_on_collisions: bool = True      # a noisy trial runs on through an approach/table collision (final_outcome)
     tilt_speed: float = 90.0 * DEG      # rad/s (config: tilt_speed_deg): the palm's turn of the gravity tilt ...
-    tilt_settle_seconds: float = 0.25   # ... then this long before the hold's clock starts
+    tilt_settle_seconds: float = 0.0    # ... then this long before the hold's clock starts (0: the settled-hold test waits for rest)
     max_speed: float = 20.0             # m/s: faster = unstable_simulation (runaway)
     max_spin: float = 500.0             # rad/s
     max_penetration: float = 0.01       # m: deeper contact = unstable_simulation
