@@ -3,6 +3,7 @@
 
 localrules:
     build_dataset,
+    label_sensitivity,  # a few small kNN/tree fits per policy: a minute at most
 
 
 rule build_dataset:
@@ -43,7 +44,6 @@ rule label_sensitivity:
         grids=canonical(config["models"]["grids"]),
     log:
         "logs/label_sensitivity/label_sensitivity.log",
-    threads: 1
     benchmark:
         "results/benchmarks/label_sensitivity/label_sensitivity.tsv"
     script:
