@@ -26,11 +26,11 @@ candidates:
   n_accepted: 16
   max_attempts: 1024
 simulation:
-  executions_per_shard: 64   # 16 candidates x 2 poses x variants x 2 draws: Barrett 2 shards, the jaw 1
+  executions_per_shard: 64   # 16 candidates x 2 poses x variants x 3 draws: Barrett 3 shards, the jaw 2
   protocol: {hold_seconds: 1.0}
   perturbations:
-    pose_noise: {samples: 2}
-    min_votes: 4
+    pose_noise: {samples: 3}   # one draw per gravity tilt (0, 45, 90)
+    min_votes: 2               # tiny: enough rows for every experiment; the default study asks 8
     max_draws: 4
 models:
   cv_folds: 3
