@@ -1,7 +1,6 @@
 """The colours of the report's figures and of the grasp renders: one per label, everywhere.
 
-:mod:`graspqm.report` holds an identical copy of these until it imports them from
-here (a unit test keeps the two equal).
+:mod:`graspqm.report` and :mod:`graspqm.grasp_figures` import them from here.
 """
 
 from __future__ import annotations

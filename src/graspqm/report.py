@@ -32,28 +32,17 @@ import pandas as pd
 from .errors import InputError
 from .io import atomic_path, read_csv, read_parquet, write_text
 from .labels import BINARY, CATEGORIES, OUTCOMES, SEVEN, SEVEN_NORM  # noqa: F401 (SEVEN re-exported)
+from .labels import wilson_interval  # noqa: F401 (one Wilson interval: the datasets' and the figures')
+from .palette import CATEGORY_COLOURS, HAND_COLOURS, OURS_COLOURS, PAPER_COLOURS, hex_to_rgb  # noqa: F401
 
 log = logging.getLogger(__name__)
 
 
-#: One colour per label, everywhere (figures and renders).
-CATEGORY_COLOURS: dict[str, str] = {
-    "robust": "#2e9e44",    # green
-    "fragile": "#f0a202",   # amber
-    "futile": "#d62c2c",    # red
-    "stable": "#2e9e44",
-    "unstable": "#d62c2c",
-    "excluded": "#8c8c8c",
-}
 #: Failure modes in protocol order (others follow, alphabetically).
 FAILURE_MODES: tuple[str, ...] = (
     "approach_collision", "object_moved_before_grasp", "dropped_while_closing", "slipped_during_lift",
     "dropped_during_hold", "unstable_simulation",
 )
-OURS_COLOURS = ("#1f4e9c", "#7fa7de")    # our CV mean, our test accuracy
-PAPER_COLOURS = ("#4d4d4d", "#b3b3b3")   # the paper's train, test
-#: Hands, in order of their names (no green, amber or red: those are the labels')
-HAND_COLOURS = ("#1f4e9c", "#7b4fa0", "#5f5f5f", "#1b9aaa", "#8c564b", "#e377c2")
 
 #: Output names :func:`build_figures` knows, and the inputs each needs.
 FIGURES: dict[str, tuple[str, ...]] = {
@@ -72,12 +61,6 @@ FIGURES: dict[str, tuple[str, ...]] = {
 
 
 # ----------------------------------------------------------------------------- helpers
-
-
-def hex_to_rgb(colour: str) -> tuple[int, int, int]:
-    """``"#rrggbb"`` -> (r, g, b) in 0..255."""
-    c = colour.lstrip("#")
-    return int(c[0:2], 16), int(c[2:4], 16), int(c[4:6], 16)
 
 
 @contextlib.contextmanager
@@ -139,18 +122,6 @@ def _legend_patches(labels: Sequence[str], colours: Sequence[str]):
     from matplotlib.patches import Patch
 
     return [Patch(facecolor=c, label=l) for l, c in zip(labels, colours)]
-
-
-def wilson_interval(k: np.ndarray, n: np.ndarray, z: float = 1.96) -> tuple[np.ndarray, np.ndarray]:
-    """Wilson score interval of a proportion k/n: (lower, upper), NaN where n = 0."""
-    k, n = np.asarray(k, dtype=float), np.asarray(n, dtype=float)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        p = k / n
-        denom = 1 + z**2 / n
-        centre = (p + z**2 / (2 * n)) / denom
-        half = z * np.sqrt(p * (1 - p) / n + z**2 / (4 * n**2)) / denom
-        # at k = 0 or k = n one bound is p itself, which rounding can put a hair past p
-        return np.minimum(centre - half, p).clip(0.0, 1.0), np.maximum(centre + half, p).clip(0.0, 1.0)
 
 
 # ----------------------------------------------------------------------------- figures

@@ -21,7 +21,7 @@ set -euo pipefail
 
 REPO="$(cd "$(dirname "$0")/../.." && pwd)"
 WORK="$(mkdir -p "$1" && cd "$1" && pwd)"
-REFERENCE="${2:-}"
+BASELINE="${2:-}"
 SNAKEMAKE="${SNAKEMAKE:-$REPO/.venv/bin/snakemake}"
 PYTHON="${PYTHON:-$REPO/.venv/bin/python}"
 CPUS="${SLURM_LOCAL_CPUS:-$(( $(nproc) < 2 ? $(nproc) : 2 ))}"
@@ -191,16 +191,16 @@ run_timed() {   # run_timed NAME COMMAND...: its log and wall seconds in WORK/NA
 }
 
 cd "$REPO"
-if [ -z "$REFERENCE" ]; then
+if [ -z "$BASELINE" ]; then
     rm -rf "$WORK/local"
     run_timed local "$SNAKEMAKE" --cores 2 --configfile "$CONFIG" -d "$WORK/local"
-    REFERENCE="$WORK/local"
+    BASELINE="$WORK/local"
 fi
 rm -rf "$WORK/slurm"
 # The README's "On a cluster" command, run from the clone; -d keeps the results out of it.
 run_timed slurm "$SNAKEMAKE" --workflow-profile profiles/slurm --configfile config/tiny.yaml -d "$WORK/slurm"
 
 # --- 4. the same results --------------------------------------------------------------
-"$PYTHON" "$REPO/tests/cluster/compare_runs.py" "$REFERENCE" "$WORK/slurm"
+"$PYTHON" "$REPO/tests/cluster/compare_runs.py" "$BASELINE" "$WORK/slurm"
 exit
 }

@@ -344,7 +344,7 @@ def test_run_summary_rejects_an_unknown_outcome(tables):
 
 
 def test_the_report_and_the_renders_share_one_palette():
-    # graspqm.report keeps its own copy of the palette until it imports graspqm.palette
+    # graspqm.report takes its palette from graspqm.palette
     from graspqm import palette
 
     assert rp.CATEGORY_COLOURS == palette.CATEGORY_COLOURS
