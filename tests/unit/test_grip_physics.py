@@ -48,13 +48,17 @@ def jaw():
 
 @pytest.fixture(scope="module")
 def friction_box(tmp_path_factory, jaw):
-    """A 5 cm cube whose two variants weigh 0.8 and 1.2 x the most two pads of force F can carry, 2 mu F / g."""
+    """A 5 cm cube whose two variants weigh 0.6 and 1.2 x the most two pads of force F can carry, 2 mu F / g.
+
+    0.6, not 0.8: in pybullet the grip holds every run up to 0.7 x and is erratic from 0.75 to 0.9 x
+    (a 1 um move of the grasp flips it; benchmarks/results/friction_limit.md); from 1.0 x it always drops.
+    """
     F = float(joint_caps(jaw)[0][0]) * GRIP_SCALE
     m_max = 2 * MU * F / G
     d = tmp_path_factory.mktemp("fbox")
     trimesh.creation.box((0.05, 0.05, 0.05)).export(d / "box.obj")
     run_prepare_object(d / "box.obj", d / "out", name="box", friction=MU,
-                       variants={"below": {"mass": 0.8 * m_max}, "above": {"mass": 1.2 * m_max}})
+                       variants={"below": {"mass": 0.6 * m_max}, "above": {"mass": 1.2 * m_max}})
     return load_object(d / "out")
 
 

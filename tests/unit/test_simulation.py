@@ -23,6 +23,7 @@ from graspqm.simulation import (
     Protocol,
     Trial,
     World,
+    clear_travel,
     execute,
     gather,
     make_controller,
@@ -482,3 +483,56 @@ def test_protocol_reads_the_run_on_and_tilt_keys():
         Protocol.from_dict({"run_on_collisions": "yes"})
     with pytest.raises(InputError, match="protocol.tilt_speed"):
         Protocol.from_dict({"tilt_speed_deg": 0})
+
+
+def _down(w, x, z):
+    """The jaw's palm pointing straight down at world (x, 0, z), fingers open, at rest."""
+    orn = tuple(Rotation.from_euler("x", np.pi).as_quat())
+    w.set_hand_pose((x, 0.0, z), orn, reset=True)
+    w.reset_joints(np.array([0.04, 0.04]))
+    return orn
+
+
+def test_clear_travel_stops_exactly_where_the_table_comes_within_the_clearance(box, jaw):
+    # far from the box, straight down: the table limits the travel, and the hand's height
+    # above the table falls by exactly the distance travelled
+    with World(box, jaw, Protocol(), ["light"]) as w:
+        w.start_trial(w.rest(0, "light"), "light", 0.5)
+        orn = _down(w, 0.3, 0.2)
+        gap0 = w.hand_clearance(1.0)[1]
+        travel = clear_travel(w, (0.3, 0.0, 0.2), np.array([0.0, 0.0, -1.0]), orn, 0.15, 0.003)
+        assert travel == pytest.approx(min(0.15, gap0 - 0.003), abs=1e-6)
+        _down(w, 0.3, 0.2 - travel)
+        if travel < 0.15:
+            assert w.hand_clearance(1.0)[1] == pytest.approx(0.003, abs=1e-6)
+        # sideways the table never comes nearer: the whole path is clear
+        orn = _down(w, 0.3, 0.2)
+        assert clear_travel(w, (0.3, 0.0, 0.2), np.array([1.0, 0.0, 0.0]), orn, 0.05, 0.003) == pytest.approx(0.05)
+
+
+def test_clear_travel_keeps_the_clearance_to_the_object_and_leaves_the_hand_where_it_was(box, jaw):
+    # coming down onto the box's top face (shifted 3.5 cm): the travel ends at least 3 mm short of it
+    with World(box, jaw, Protocol(), ["light"]) as w:
+        rest = w.rest(0, "light")
+        w.start_trial(rest, "light", 0.5)
+        x, z = rest.com_pos[0] + 0.035, rest.com_pos[2] + 0.15
+        orn = _down(w, x, z)
+        travel = clear_travel(w, (x, 0.0, z), np.array([0.0, 0.0, -1.0]), orn, 0.1, 0.003)
+        assert np.allclose(w.palm_pose()[0], (x, 0.0, z), atol=1e-9)  # left at the start
+        assert 0.0 < travel < 0.1
+        _down(w, x, z - travel)
+        gap = w.hand_clearance(1.0)[0]
+        assert 0.003 - 1e-6 <= gap < 0.003 + 0.001  # advanced to within a step (1 mm) of the clearance
+
+
+def test_skipping_the_clear_approach_keeps_the_outcome_and_saves_steps(box, jaw):
+    rows = {}
+    for clearance in (0.0, 3.0):
+        with World(box, jaw, Protocol.from_dict({**FAST, "approach_clearance_mm": clearance}), ["light"]) as w:
+            rows[clearance] = (execute(w, trial(box, **CENTRED), 0.06),
+                               execute(w, trial(box, height=CENTRED["height"], x=0.035), 0.06))
+    for full, skip in zip(rows[0.0], rows[3.0]):
+        assert (skip["outcome"], skip["failure_mode"], skip["failure_phase"]) == \
+            (full["outcome"], full["failure_mode"], full["failure_phase"])
+        assert skip["steps"] < full["steps"]
+    assert rows[3.0][0]["outcome"] == "stable" and rows[3.0][1]["failure_mode"] == "approach_collision"

@@ -242,6 +242,7 @@ properties:
           run_on_collisions: {type: boolean, default: true, description: "A noisy trial runs on through an approach/table collision and records its final state (final_outcome) for the outcome exclusion policy; false: it stops there (the outcome policy then excludes it too)."}
           tilt_speed_deg: {type: number, exclusiveMinimum: 0, default: 90.0, description: "Mean speed of the palm's turn of a gravity tilt, deg/s (minimum-jerk path)."}
           tilt_settle_seconds: {type: number, minimum: 0, default: 0.0, description: "After the turn, this long before the hold's clock starts, s (0: the hold's settled test already waits for 0.5 s at rest)."}
+          approach_clearance_mm: {type: number, minimum: 0, default: 3.0, description: "The approach's physics starts where the hand first comes this close to the object or the table (the path before it is clear: skipped, same outcomes), mm; 0 simulates the whole path."}
           close_control_every: {type: integer, minimum: 1, default: 1, description: "Physics steps per closing-controller tick (touches are seen every tick)."}
           close_slow_zone_mm: {type: number, minimum: 0, default: 10.0, description: "A finger this close to the object slows down while closing, mm."}
           close_creep: {type: number, exclusiveMinimum: 0, maximum: 1, default: 0.1, description: "Slowest closing speed near the object, fraction of the joint's speed."}

@@ -162,8 +162,8 @@ class ClosingController:
             stopped = f.q_index[before & ~act]
             self.targets[stopped] = q[stopped]  # hold where it stopped, no further travel
             if act.any():
-                near = min((distance.get(ln, math.inf) for k, ln in enumerate(f.links) if f.moves[k, act].any()),
-                           default=math.inf)
+                moving = f.moves[:, act].any(axis=1).tolist()  # links the still-active joints move
+                near = min((distance.get(ln, math.inf) for ln, m in zip(f.links, moving) if m), default=math.inf)
                 scale = 1.0 if near >= self.slow_zone + self.tol else max(self.creep, (near - self.tol) / self.slow_zone)
                 js = f.q_index[act]
                 t = self.targets[js] + f.rates[act] * self.speed[fi] * scale * dt

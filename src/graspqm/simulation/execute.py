@@ -115,6 +115,7 @@ class _Run:
         self.realised = ([], np.zeros((0, 3)), np.zeros((0, 3)))  # links, points, normals at the lift's start
         self.closing_shift = math.nan  # m the object moved from the start of closing to the lift
         self.realised_q = np.asarray(trial.q_open, dtype=float)  # joint values at the lift's start
+        self.skipped_steps = 0  # approach steps not simulated (the path was clear: _clear_ticks)
         # a noisy trial runs on through an approach/table collision: its final state is scored by the
         # outcome policy; run_failure is the first failure after that collision
         self.run_on = bool(self.pr.run_on_collisions) and not trial.nominal
@@ -226,7 +227,14 @@ class _Run:
         n_path = self.ticks(t.standoff / pr.approach_speed)
         n_total = n_path + self.ticks(pr.approach_settle_seconds)
         rest_pos = self.rest.com_pos
-        for k in range(1, n_total + 1):
+        k0 = self._clear_ticks(pre, axis, orn, n_path)
+        if k0:
+            # the path up to tick k0 is clear by approach_clearance: no contact could arise there, so
+            # the hand starts at tick k0, moving at the approach speed (docs/simulation.md, "The approach")
+            w.set_hand_pose(tuple(pre + (k0 / n_path) * t.standoff * axis), orn, reset=True,
+                            velocity=tuple(pr.approach_speed * axis))
+            self.skipped_steps = k0 * pr.control_every
+        for k in range(k0 + 1, n_total + 1):
             s = min(1.0, k / n_path) if n_path else 1.0
             if k <= n_path:
                 w.set_hand_pose(tuple(pre + s * t.standoff * axis), orn)
@@ -241,6 +249,15 @@ class _Run:
                 self.fail("approach_collision")
             if table:
                 self.fail("table_collision")
+
+    def _clear_ticks(self, pre: np.ndarray, axis: np.ndarray, orn, n_path: int) -> int:
+        """Approach ticks the hand can skip (:func:`clear_travel`, in whole ticks of the path)."""
+        t = self.t
+        if self.pr.approach_clearance <= 0.0 or n_path == 0:
+            return 0
+        tick_len = t.standoff / n_path
+        travel = clear_travel(self.w, pre, axis, orn, t.standoff, self.pr.approach_clearance, min_step=tick_len)
+        return min(n_path, int(math.floor(travel / tick_len + 1e-9)))
 
     def close(self) -> None:
         """Close by the hand's rule (touches seen every ``close_control_every`` steps), then hold
@@ -443,6 +460,41 @@ class _Run:
             "n_hand_contacts": int(contacts[0]),
             "touches_table": bool(contacts[1]),
         }
+
+
+def clear_travel(world: World, pre, axis, orn, distance: float, clearance: float, min_step: float = 1e-3,
+                 max_queries: int = 16) -> float:
+    """How far (m, at most ``distance``) the hand, translating from the palm position ``pre``
+    along the unit vector ``axis`` with its joints as they are, stays ``clearance`` m or more
+    from the object and from the table.
+
+    On pybullet's own collision shapes (:meth:`World.hand_clearance`), so it agrees with
+    what the physics would touch. The object: conservative advancement (a hand ``d`` from
+    it can translate by ``d - clearance`` in any direction and still be ``clearance``
+    away), stopping once a step would be shorter than ``min_step`` or after
+    ``max_queries``. The table: exact, since the hand's height above it changes by
+    ``axis_z`` per metre of travel. The hand is left at ``pre``, at rest.
+    """
+    horizon = distance + clearance
+    gap_obj, gap_table = world.hand_clearance(horizon)
+    down = -float(axis[2])
+    limit = distance if down <= 1e-9 else min(distance, (gap_table - clearance) / down)
+    if gap_table < clearance or limit <= 0.0:
+        return 0.0
+    pre, axis = np.asarray(pre, dtype=float), np.asarray(axis, dtype=float)
+    travel = 0.0
+    for _ in range(max_queries):
+        step = gap_obj - clearance
+        if step < min_step or travel >= limit:
+            break
+        travel = min(limit, travel + step)
+        world.set_hand_pose(tuple(pre + travel * axis), orn, reset=True)
+        gap_obj = world.hand_clearance(horizon)[0]
+    if travel > 0.0:
+        world.set_hand_pose(tuple(pre), orn, reset=True)
+    # the last query may have found the object nearer than the step assumed: it never is
+    # (conservative advancement), but a tolerance-free guard costs nothing
+    return travel if gap_obj >= clearance - 1e-9 else 0.0
 
 
 def execute(world: World, trial: Trial, lift_height: float) -> dict:

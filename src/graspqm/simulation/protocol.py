@@ -97,6 +97,8 @@ class Protocol:
     approach_move_tol: float = 0.005    # m: object moved more than this on the approach = approach_collision
     approach_rot_tol: float = 5.0 * DEG
     approach_settle_seconds: float = 0.05   # let the hand converge on the grasp pose
+    approach_clearance: float = 0.003   # m (config: approach_clearance_mm): the approach's physics starts where the
+                                        # hand first comes this close to the object or table (0: the whole path)
     close_speed_scale: float = 1.0      # fraction of each joint's URDF velocity limit used to close
     close_timeout: float = 3.0          # s: closing stops here even if a finger never reached its threshold
     topple_drop: float = 0.2            # centre of mass lower than rest by this fraction of its rest height while
@@ -133,7 +135,7 @@ class Protocol:
     workspace_radius: float = 1.0       # m from the object's rest position
 
     _DEG_KEYS = ("rest_tilt", "approach_rot_tol", "hold_settled", "grip_travel", "tilt_speed")
-    _MM_KEYS = ("close_slow_zone", "hold_settled_m", "grip_travel_m")
+    _MM_KEYS = ("close_slow_zone", "hold_settled_m", "grip_travel_m", "approach_clearance")
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any] | None, source: str | None = None) -> "Protocol":

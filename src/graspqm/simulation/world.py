@@ -303,15 +303,29 @@ class World:
                              physicsClientId=self.client)
 
     # --------------------------------------------------------------- hand
-    def set_hand_pose(self, pos, orn, reset: bool = False) -> None:
-        """Move the arm's constraint to a palm pose (``reset``: also teleport the hand there, at rest)."""
+    def set_hand_pose(self, pos, orn, reset: bool = False, velocity=(0.0, 0.0, 0.0)) -> None:
+        """Move the arm's constraint to a palm pose (``reset``: also teleport the hand there,
+        moving at ``velocity`` m/s without turning)."""
         c = self.client
         p.changeConstraint(self.constraint, jointChildPivot=pos, jointChildFrameOrientation=orn,
                            maxForce=self.protocol.hand_force, physicsClientId=c)
         if reset:
             com = p.multiplyTransforms(pos, orn, *self.hand_inertial)
             p.resetBasePositionAndOrientation(self.hand, com[0], com[1], physicsClientId=c)
-            p.resetBaseVelocity(self.hand, (0, 0, 0), (0, 0, 0), physicsClientId=c)
+            p.resetBaseVelocity(self.hand, velocity, (0, 0, 0), physicsClientId=c)
+
+    def hand_clearance(self, horizon: float) -> tuple[float, float]:
+        """Distances (m) from the hand to the object and to the table, in the physics' own
+        shapes (``getClosestPoints``); ``horizon`` where nothing is nearer."""
+        c = self.client
+        gaps = []
+        for body in (self.body, self.plane):
+            gap = horizon
+            for pt in p.getClosestPoints(self.hand, body, horizon, physicsClientId=c):
+                if pt[8] < gap:
+                    gap = pt[8]
+            gaps.append(gap)
+        return gaps[0], gaps[1]
 
     def reset_joints(self, q: np.ndarray) -> None:
         """Joints to ``q`` (n_q,) at rest, motors holding it."""
