@@ -67,15 +67,14 @@ object_prep:
   max_stable_poses: 4       # keep at most this many, most likely first
   cache_dir: results/.cache/convex
   convex:                   # physics geometry (docs/objects.md, "Convex decomposition")
-    # The default study keeps the decomposition its labels were made with (identical parts on all nine
-    # objects); the schema's defaults (threshold 0.03, max_tries 2, max_convex_hull 128, max_part_vertices 64)
-    # bring every bundled object within 2 mm and take effect with the next study rerun.
+    # Every bundled object within 2 mm of its mesh (benchmarks/results/convex.md); the vertex cap keeps
+    # a hand-object step cheap (docs/simulation.md, "Speed").
     max_hausdorff_mm: 2.0   # mm: bound on the distance between the mesh and its convex parts (warned above)
-    threshold: 0.08         # coacd concavity threshold of the first run (lower = more, finer parts)
-    max_tries: 1            # coacd runs at most, the threshold halved each time while above the bound
-    max_convex_hull: 24     # at most this many parts per object
+    threshold: 0.03         # coacd concavity threshold of the first run (lower = more, finer parts)
+    max_tries: 2            # coacd runs at most, the threshold halved each time while above the bound
+    max_convex_hull: 128    # at most this many parts per object
     preprocess_resolution: 30
-    max_part_vertices: 0    # at most this many vertices per coacd part (0: no cap)
+    max_part_vertices: 64   # at most this many vertices per coacd part (0: no cap)
 
 candidates:                 # graspqm.candidates; mm where it says so
   n_accepted: 250           # accepted candidates per hand x object (hands may override)
