@@ -14,19 +14,24 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).parent
-BENCHES = {
-    "objects": [],
-    "candidates": ["--n", "100", "300", "400", "--repeat", "5", "--max-attempts", "20000",
-                   "--seeds", "1", "2", "3", "4", "5"],
-    "metrics": [],
-    "simulation": ["--candidates", "30", "--samples", "2"],
-    "convex": ["--jobs", "2"],
-}
+#: (bench_<name>.py, its arguments), in order; a name picks every entry of that bench
+BENCHES = [
+    ("objects", []),
+    ("candidates", ["--n", "100", "300", "400", "--repeat", "5", "--max-attempts", "20000",
+                    "--seeds", "1", "2", "3", "4", "5"]),
+    ("metrics", []),
+    ("simulation", ["--set", "study", "--candidates", "30"]),
+    ("simulation", ["--set", "real", "--candidates", "20"]),
+    ("friction_limit", []),
+    ("convex", ["--jobs", "2"]),
+]
 
 
 def main(names: list[str]) -> int:
-    for name in names or list(BENCHES):
-        cmd = [sys.executable, str(HERE / f"bench_{name}.py"), *BENCHES[name]]
+    for name, args in BENCHES:
+        if names and name not in names:
+            continue
+        cmd = [sys.executable, str(HERE / f"bench_{name}.py"), *args]
         print("$", " ".join(cmd), flush=True)
         code = subprocess.call(cmd)
         if code:

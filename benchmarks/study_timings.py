@@ -5,6 +5,11 @@
 Reads WORKDIR/results/benchmarks/<rule>/**.tsv (one per job: wall seconds, memory) and
 sums them per rule. Summed job seconds over the 2 cores is the stage's wall time when
 the stage runs alone; the study's own wall time is what `time snakemake` printed.
+
+A second table says where the simulation's time inside ``stepSimulation`` went, from
+every executions table: the planned draws against the redraws for ``min_votes``, and
+by what became of the execution (a noisy trial that collided on the approach runs on
+for the ``outcome`` exclusion policy: ``excluded, ran on``).
 """
 
 from __future__ import annotations
@@ -13,6 +18,28 @@ import argparse
 from pathlib import Path
 
 import pandas as pd
+
+
+def physics_cost(results: Path, samples: int | None = None) -> pd.DataFrame | None:
+    """Physics executions and their stepSimulation time by draw kind and by what became of them."""
+    files = sorted(results.glob("*/*/executions.parquet"))
+    if not files:
+        return None
+    cols = ["outcome", "final_outcome", "noise_draw", "steps", "step_seconds"]
+    ex = pd.concat([pd.read_parquet(f, columns=cols) for f in files], ignore_index=True)
+    ex = ex[ex["steps"] > 0]
+    if samples is None:
+        import yaml
+
+        cfg = yaml.safe_load((Path(__file__).resolve().parents[1] / "config/config.yaml").read_text())
+        samples = int(cfg["simulation"]["perturbations"]["pose_noise"]["samples"])
+    ran_on = (ex["outcome"] == "excluded") & ex["final_outcome"].isin(["stable", "unstable"])
+    became = ex["outcome"].where(~ran_on, "excluded, ran on")
+    draw = ex["noise_draw"].lt(samples).map({True: "planned draw", False: "redraw"})
+    out = (ex.assign(draw=draw, became=became).groupby(["draw", "became"])
+           .agg(executions=("steps", "size"), step_s=("step_seconds", "sum")).reset_index())
+    out["share_of_step_s"] = out["step_s"] / out["step_s"].sum()
+    return out
 
 
 def main() -> None:
@@ -33,6 +60,11 @@ def main() -> None:
     text = ("# Default study: per-stage timings\n\n"
             f"`python benchmarks/study_timings.py {args.workdir}` (Snakemake benchmark files of each job).\n\n"
             + df.round(1).to_markdown(index=False) + "\n")
+    cost = physics_cost(Path(args.workdir) / "results")
+    if cost is not None:
+        text += ("\n## Where the physics time went\n\n"
+                 "Executions that ran physics, every hand x object; `step_s` is time inside `stepSimulation`.\n\n"
+                 + cost.to_markdown(index=False, floatfmt=".3g") + "\n")
     Path(args.out).write_text(text)
     print(text)
 
