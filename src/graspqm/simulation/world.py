@@ -99,6 +99,8 @@ class World:
         self.variants = list(variants)
         self.step_seconds = 0.0   # wall time inside stepSimulation
         self.n_steps = 0
+        self.phase_steps: dict[str, int] = {}       # steps and their stepSimulation time per protocol
+        self.phase_seconds: dict[str, float] = {}   # phase (``phase``), for the benchmark's profile
         c = self.client = p.connect(p.DIRECT)
         try:
             self._build()
@@ -425,8 +427,12 @@ class World:
         t0 = time.perf_counter()
         for _ in range(n):
             step(physicsClientId=c)
-        self.step_seconds += time.perf_counter() - t0
+        dt = time.perf_counter() - t0
+        self.step_seconds += dt
         self.n_steps += n
+        ph = self.phase
+        self.phase_steps[ph] = self.phase_steps.get(ph, 0) + n
+        self.phase_seconds[ph] = self.phase_seconds.get(ph, 0.0) + dt
         if self.observer is not None:
             self.observer(self)
 
