@@ -20,6 +20,36 @@ from pathlib import Path
 import pandas as pd
 
 
+def elapsed(workdir: Path) -> dict | None:
+    """Start, end and the last labelled dataset of the newest Snakemake run in ``workdir`` (its log)."""
+    import re
+    from datetime import datetime
+
+    logs = sorted((workdir / ".snakemake" / "log").glob("*.snakemake.log"))
+    if not logs:
+        return None
+    log = logs[-1]
+    start = datetime.strptime(log.name.split(".")[0], "%Y-%m-%dT%H%M%S")
+    stamp, rule_of, finished = None, {}, {}
+    rule = None
+    for line in log.read_text().splitlines():
+        if re.fullmatch(r"\[\w{3} \w{3} +\d+ \d\d:\d\d:\d\d \d{4}\]", line.strip()):
+            stamp = datetime.strptime(line.strip()[1:-1], "%a %b %d %H:%M:%S %Y")
+        elif m := re.match(r"(?:local)?rule (\w+):", line):
+            rule = m.group(1)
+        elif m := re.match(r"\s+jobid: (\d+)", line):
+            rule_of[m.group(1)] = rule
+        elif m := re.match(r"Finished job (\d+)\.", line):
+            finished.setdefault(rule_of.get(m.group(1)), []).append(stamp)
+    if stamp is None:
+        return None
+    datasets = max(finished.get("build_dataset", [stamp]))
+    fmt = lambda t: f"{int(t.total_seconds() // 60)} min {int(t.total_seconds() % 60)} s"  # noqa: E731
+    return {"log": log.name, "start": start, "end": stamp, "end_to_end": fmt(stamp - start),
+            "to_datasets": fmt(datasets - start), "complete": "Complete log" in log.read_text()
+            or "steps (100%) done" in log.read_text()}
+
+
 def physics_cost(results: Path, samples: int | None = None) -> pd.DataFrame | None:
     """Physics executions and their stepSimulation time by draw kind and by what became of them."""
     files = sorted(results.glob("*/*/executions.parquet"))
@@ -60,6 +90,14 @@ def main() -> None:
     text = ("# Default study: per-stage timings\n\n"
             f"`python benchmarks/study_timings.py {args.workdir}` (Snakemake benchmark files of each job).\n\n"
             + df.round(1).to_markdown(index=False) + "\n")
+    span = elapsed(Path(args.workdir))
+    if span is not None:
+        text += ("\n## Elapsed\n\n"
+                 f"From the Snakemake log `.snakemake/log/{span['log']}` (every job of the run"
+                 f"{'' if span['complete'] else '; the run did not finish'}).\n\n"
+                 "| run started | ended | end to end | to the labelled datasets |\n|---|---|---|---|\n"
+                 f"| {span['start']:%Y-%m-%d %H:%M:%S} | {span['end']:%H:%M:%S} | {span['end_to_end']} | "
+                 f"{span['to_datasets']} |\n")
     cost = physics_cost(Path(args.workdir) / "results")
     if cost is not None:
         text += ("\n## Where the physics time went\n\n"
