@@ -39,8 +39,8 @@ def elapsed(workdir: Path) -> dict | None:
             rule = m.group(1)
         elif m := re.match(r"\s+jobid: (\d+)", line):
             rule_of[m.group(1)] = rule
-        elif m := re.match(r"Finished job (\d+)\.", line):
-            finished.setdefault(rule_of.get(m.group(1)), []).append(stamp)
+        elif m := re.match(r"Finished job(?:id:)? (\d+)(?:\.| \(Rule: (\w+)\))", line):  # Snakemake 7 / 8
+            finished.setdefault(m.group(2) or rule_of.get(m.group(1)), []).append(stamp)
     if stamp is None:
         return None
     datasets = max(finished.get("build_dataset", [stamp]))
