@@ -49,6 +49,7 @@ from graspqm.candidates import sample_candidates  # noqa: E402
 from graspqm.candidates import SamplerParams  # noqa: E402
 from graspqm.configcheck import config_path  # noqa: E402
 from graspqm.hands import load_hand  # noqa: E402
+from graspqm.labels import cluster_votes, label_clusters  # noqa: E402
 from graspqm.objects import load_object, run_prepare_object  # noqa: E402
 from graspqm.simulation import Protocol, World  # noqa: E402
 from graspqm.simulation.shard import run_shard  # noqa: E402
@@ -221,6 +222,19 @@ def run(args) -> str:
     prof["us_per_step"] = prof["seconds"] / prof["steps"].clip(lower=1) * 1e6
     prof["share_of_step_time"] = prof["seconds"] / prof["seconds"].sum()
 
+    # cluster labels of the default run (the paper policy, clusters with min_votes), per hand
+    min_votes = int(perturbations.get("min_votes", 8))
+    label_rows = []
+    for hand_name in dict.fromkeys(h for h, _ in pairs):
+        ex = pd.concat([frames[(h, o, "default")] for h, o in pairs if h == hand_name], ignore_index=True)
+        votes = cluster_votes(ex)
+        lab = label_clusters(ex, min_votes=min_votes).drop_duplicates("grasp_id")
+        shares = lab["category"].value_counts(normalize=True)
+        label_rows.append({"hand": hand_name, "objects": ", ".join(o for h, o in pairs if h == hand_name),
+                           "candidates": ex["grasp_id"].nunique(), "labelled_clusters": len(lab),
+                           "short_clusters": int(((votes["votes"] < min_votes) & (votes["votes"] > 0)).sum()),
+                           **{c: float(shares.get(c, 0.0)) for c in ("robust", "fragile", "futile")}})
+    labels = pd.DataFrame(label_rows)
     commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip()
     dirty = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--untracked-files=no"],
@@ -241,6 +255,13 @@ def run(args) -> str:
         "## Totals",
         "",
         markdown(tot[["run", "executions", "physics", "physics_per_h_core", "us_per_step", "overhead", "cpu_s"]]),
+        "",
+        "## Cluster labels",
+        "",
+        f"The default run's executions labelled as the study labels them (`paper` policy, clusters with at least "
+        f"{min_votes} votes; `short_clusters` have fewer and are left out).",
+        "",
+        markdown(labels),
         "",
         "## Agreement",
         "",
