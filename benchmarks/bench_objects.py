@@ -19,7 +19,7 @@ from pathlib import Path
 
 from graspqm.io import write_text
 from graspqm.convex import DEFAULT_CONVEX
-from graspqm.objects import run_prepare_object
+from graspqm.stages.objects import run_prepare_object
 from graspqm.standins import NAMES
 
 REPO = Path(__file__).resolve().parents[1]

@@ -21,10 +21,8 @@ from __future__ import annotations
 
 import logging
 import math
-import os
 import time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -37,7 +35,6 @@ from .families import FAMILIES, Draw, DrawContext, Opposition, opposition, palm_
 from .families import draw as draw_attempts
 from .families import draw_families
 from .hands import check_families
-from .io import write_parquet
 from .kinematics import fk
 from .rng import stream
 
@@ -1029,32 +1026,4 @@ def _table(rows: list[dict], hand, obj, pre_dofs: list[str]) -> pd.DataFrame:
     df = df[cols]
     for c in ("n_contacts", "n_feasible"):
         df[c] = df[c].astype(np.int64)
-    return df
-
-
-def run_sample_candidates(sidecar: str | os.PathLike, object_dir: str | os.PathLike,
-                          out_candidates: str | os.PathLike, out_summary: str | os.PathLike,
-                          params: dict | None = None, seed: int = 0,
-                          log: logging.Logger | None = None) -> pd.DataFrame:
-    """Workflow entry: load the hand and the prepared object, plan, write both tables atomically.
-
-    Parameters
-    ----------
-    sidecar : the hand's ``hand.yaml``
-    object_dir : ``results/objects/{object}/`` (mesh, convex parts, properties)
-    out_candidates, out_summary : Parquet paths
-    params : the config's ``candidates`` section (see :meth:`SamplerParams.from_config`)
-    seed : the config seed
-    """
-    from .hands import load_hand
-    from .objects import load_object
-
-    log = log or LOG
-    hand = load_hand(sidecar)
-    obj = load_object(object_dir)
-    sp = SamplerParams.from_config(params)
-    df, summary = sample_candidates(hand, obj, sp.n_accepted, seed, sp, log=log)
-    write_parquet(df, Path(out_candidates))
-    write_parquet(summary, Path(out_summary))
-    log.info("wrote %s (%d rows) and %s", out_candidates, len(df), out_summary)
     return df

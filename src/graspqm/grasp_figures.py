@@ -1,6 +1,6 @@
 """The report's grasp pictures from the stage files: example candidates, contact sheets, an execution.
 
-:func:`render_hand_examples` (the ``render_grasps`` rule) picks a few Robust, Fragile
+:func:`graspqm.stages.report.run_render_grasps` (the ``render_grasps`` rule) picks a few Robust, Fragile
 and Futile candidates per object of one hand (:func:`pick_examples`), renders each
 with :mod:`graspqm.render`, draws a contact sheet per hand (:func:`contact_sheet`)
 and records one real pybullet execution of a Robust candidate as frames and an
@@ -12,19 +12,14 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
-import shutil
-import tempfile
 from pathlib import Path
-from typing import Iterator, Mapping, Sequence
+from typing import Mapping
 
 import numpy as np
 import pandas as pd
 
 from .errors import InputError
-from .hands import load_hand
-from .io import read_parquet
 from .labels import CATEGORIES
-from .objects import ObjectFiles, load_object
 from .palette import CATEGORY_COLOURS
 from .render import POSE_COLUMNS, Camera, FrameRecorder, GraspScene, candidate_pose, render_grasp, save_png
 from .report import save_figure, style
@@ -170,101 +165,6 @@ def contact_sheet(index: pd.DataFrame, path: str | os.PathLike, title: str = "")
         return save_figure(fig, path)
 
 
-@contextlib.contextmanager
-def _atomic_dir(path: str | os.PathLike) -> Iterator[Path]:
-    """Yield a temporary folder beside ``path``; it replaces ``path`` on success."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", dir=path.parent))
-    try:
-        yield tmp
-        if path.exists():
-            shutil.rmtree(path)
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp)
-
-
-@contextlib.contextmanager
-def _scratch_dir() -> Iterator[Path]:
-    with tempfile.TemporaryDirectory() as d:
-        yield Path(d)
-
-
-def render_hand_examples(hand_sidecar: str | os.PathLike, candidates: Sequence[str | os.PathLike],
-                         objects: Sequence[str | os.PathLike | ObjectFiles], datasets: Sequence[str | os.PathLike],
-                         out_dir: str | os.PathLike, sheet: str | os.PathLike | None = None,
-                         n_per_category: int = 2, seed: int = 0, size: int = 320,
-                         gif: str | os.PathLike | None = None, frames_dir: str | os.PathLike | None = None,
-                         lift_height: float = 0.15) -> pd.DataFrame:
-    """Render a few Robust, Fragile and Futile candidates per object of one hand, and their contact sheet.
-
-    Optionally also the nominal execution of one Robust candidate (on the first object
-    that has one) as frames and an animated GIF (:func:`execution_example`).
-
-    Parameters
-    ----------
-    hand_sidecar : path of the hand's ``hand.yaml``
-    candidates : paths of ``results/{hand}/{object}/candidates.parquet``
-    objects : each object's files (:class:`graspqm.objects.ObjectFiles`, as the workflow passes its
-        declared inputs), or the path of ``results/objects/{object}/`` or of a file in it (all three
-        files read from that folder); the folder name of ``properties.json`` is the object's name
-    datasets : paths of datasets giving each grasp's category (rows of other hands are ignored)
-    out_dir : folder the PNGs go to (replaced as a whole, atomically)
-    sheet : path of the contact sheet PNG, or None
-    n_per_category, seed, size
-        Examples per object and category; selection seed; image side in pixels.
-    gif, frames_dir : path or None
-        The execution's animated GIF and the folder of its PNG frames (replaced as a whole).
-    lift_height : float
-        m, for the execution.
-
-    Returns
-    -------
-    DataFrame
-        ``grasp_id, object, category, path`` per image (also written as ``index.csv`` in ``out_dir``).
-    """
-    hand = load_hand(hand_sidecar)
-    cands = pd.concat([read_parquet(p) for p in candidates], ignore_index=True) if candidates else pd.DataFrame()
-    if "hand" in cands.columns:
-        cands = cands[cands["hand"] == hand.name]
-    ds = pd.concat([read_parquet(p, columns=None) for p in datasets], ignore_index=True)
-    if "hand" in ds.columns:
-        ds = ds[ds["hand"] == hand.name]
-    examples = pick_examples(cands, cluster_categories(ds, ", ".join(map(str, datasets))), n_per_category, seed)
-    wanted = set(examples["object"])
-    meshes = {}
-    models = {}
-    for o in objects:
-        files = o if isinstance(o, ObjectFiles) else ObjectFiles.in_folder(_object_folder(o))
-        name = files.folder_name
-        if name in wanted or (gif is not None and name not in models):
-            models[name] = load_object(files)
-    meshes = {k: m.mesh for k, m in models.items() if k in wanted}
-    log.info("%s: rendering %d examples over %d objects", hand.name, len(examples), len(wanted))
-    with _atomic_dir(out_dir) as tmp:
-        index = render_examples(hand, meshes, examples, tmp, size=size)
-        final = index.assign(path=[str(Path(out_dir) / Path(p).name) for p in index["path"]])
-        final.to_csv(tmp / "index.csv", index=False)
-        if sheet is not None and not index.empty:
-            contact_sheet(index, sheet, title=f"{hand.name}: example candidates by category")
-    for cat in CATEGORIES:
-        log.info("%s: %d %s examples", hand.name, int((final["category"] == cat).sum()), cat)
-    if gif is not None or frames_dir is not None:
-        cats = cluster_categories(ds)
-        robust = examples[examples["category"] == "robust"]
-        name = robust["object"].iloc[0] if len(robust) else (sorted(models)[0] if models else None)
-        if name is None or name not in models:
-            raise InputError(None, f"no object folder given for the execution of {hand.name}", key="objects")
-        # one real pybullet execution (nominal pose, first weight variant), recorded frame by frame;
-        # frames nobody asked for go to a scratch folder that is removed
-        with _atomic_dir(frames_dir) if frames_dir is not None else _scratch_dir() as tmp:
-            physics_frames(hand, models[name], cands[cands["object"] == name], cats, tmp, gif,
-                           protocol={"lift_height": lift_height}, every_steps=36, size=max(size, 360), seed=seed)
-    return final
-
-
 # ----------------------------------------------------------------------------- executions
 
 
@@ -315,12 +215,6 @@ def execution_example(hand, obj, candidates: pd.DataFrame, categories: pd.Series
         if col not in row:
             raise InputError("candidates", f"missing column {col!r}", key=col)
     return row
-
-
-def _object_folder(path: str | os.PathLike) -> Path:
-    """A stage folder ``results/objects/{object}/`` from itself or from a file in it."""
-    p = Path(path)
-    return p if p.is_dir() else p.parent
 
 
 def physics_frames(hand, obj, cands: pd.DataFrame, cats: pd.Series | None, out_dir, gif, *, category="robust",

@@ -26,7 +26,7 @@ import numpy as np
 from .closing_rule import make_rule
 from .errors import InputError
 from .families import FAMILIES
-from .io import read_yaml, write_json
+from .io import read_yaml
 from .urdf import MOVABLE, Joint, Link, ancestors, parse_urdf
 
 log = logging.getLogger(__name__)
@@ -800,41 +800,3 @@ def pybullet_joint_indices(urdf_path: str | os.PathLike) -> dict[str, int]:
                 for i in range(p.getNumJoints(body, physicsClientId=cid))}
     finally:
         p.disconnect(cid)
-
-
-def run_check_hand(sidecar: str | os.PathLike, out_json: str | os.PathLike,
-                   log: logging.Logger | None = None) -> dict:
-    """Workflow entry: load and check a hand, load it in pybullet, write ``hand.json``.
-
-    Parameters
-    ----------
-    sidecar : the hand's ``hand.yaml``
-    out_json : ``results/hands/{hand}/hand.json`` (written atomically)
-    log : logger for progress (default: this module's)
-
-    Returns
-    -------
-    dict
-        The summary written (:func:`hand_summary` plus ``pybullet_joint_index``).
-    """
-    log = log or logging.getLogger(__name__)
-    model = load_hand(sidecar)
-    summary = hand_summary(model)
-    idx = pybullet_joint_indices(model.urdf_path)
-    missing = [n for n in model.joint_names if n not in idx]
-    if missing:
-        raise InputError(model.urdf_path, f"pybullet does not see joints {missing}", "joint")
-    summary["pybullet_joint_index"] = idx
-    caps, _ = joint_caps(model)  # warns where the sidecar's max_effort overrules the URDF's effort
-    summary["force_caps"] = dict(zip(model.joint_names, [float(c) for c in caps]))
-    summary["warnings"] = inertia_warnings(model)
-    for w in summary["warnings"]:
-        log.warning("%s: %s", model.urdf_path, w)
-    log.info("hand %s: %d movable joints, %d DOFs (%s), %d links, %.3f kg, closing %s",
-             model.name, model.n_q, model.n_a, ", ".join(f"{d.name}:{d.role}" for d in model.dofs),
-             len(model.link_names), model.total_mass, model.closing.strategy)
-    for j, (lo, hi) in zip(model.joint_names, model.limits):
-        log.info("  joint %s [%.4f, %.4f]", j, lo, hi)
-    write_json(summary, out_json)
-    log.info("wrote %s", out_json)
-    return summary

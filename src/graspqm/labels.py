@@ -28,7 +28,6 @@ import pandas as pd
 from scipy.stats import norm
 
 from .errors import InputError
-from .io import read_parquet
 from .metrics import SEVEN
 
 #: Normalised feature columns of the paper's seven metrics.
@@ -288,34 +287,3 @@ def build_dataset(
     dataset = dataset[cols]
     return dataset, label_summary(executions, labelled, policy=policy, min_votes=min_votes,
                                   settle_fragile=settle_fragile)
-
-
-def run_build_dataset(executions_paths, metrics_paths, out_dataset, out_labels, out_excluded, *, log=None,
-                      policy: str = "paper", min_votes: int = 1, settle_fragile: bool = False):
-    """Workflow entry: ``results/datasets/{dataset}.parquet`` and its two summary tables."""
-    import logging
-
-    from .io import write_parquet
-
-    log = log or logging.getLogger(__name__)
-    executions = [read_parquet(p) for p in executions_paths]
-    metrics = [read_parquet(p) for p in metrics_paths]
-    dataset, summary = build_dataset(executions, metrics, sources=[str(p) for p in executions_paths],
-                                     policy=policy, min_votes=min_votes, settle_fragile=settle_fragile)
-    n_exec = sum(len(e) for e in executions)
-    log.info("policy %s: %d executions -> %d dataset rows (%d excluded or in short clusters)", policy, n_exec,
-             len(dataset), n_exec - len(dataset))
-    labels = summary["labels"]
-    totals = labels[labels["object"] == "TOTAL"]
-    for row in totals.itertuples(index=False):
-        log.info("%s: %d of %d clusters left out with fewer than min_votes %d votes (short_clusters), %d without a "
-                 "vote", row.hand, row.short_clusters, row.candidates, min_votes, row.all_excluded_clusters)
-    if len(dataset):
-        per = dataset.drop_duplicates("grasp_id").groupby("hand")["votes"].median()
-        log.info("median votes per cluster: %s", per.to_dict())
-    log.info("labels per hand and object:\n%s", summary["labels"].to_string(index=False))
-    log.info("excluded by failure mode:\n%s", summary["excluded"].to_string(index=False))
-    write_parquet(dataset, out_dataset)
-    write_parquet(summary["labels"], out_labels)
-    write_parquet(summary["excluded"], out_excluded)
-    return dataset, summary

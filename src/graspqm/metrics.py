@@ -21,10 +21,7 @@ from scipy.spatial import ConvexHull, QhullError
 
 from .errors import InputError
 from .families import FAMILIES
-from .hands import load_hand
-from .io import read_parquet, write_parquet
 from .kinematics import point_jacobian
-from .objects import load_object
 
 log = logging.getLogger(__name__)
 
@@ -608,27 +605,4 @@ def candidate_metrics(candidates: pd.DataFrame, properties, hand, *, mu=0.5, con
     for f in FAMILIES:
         df[f"family_{f}"] = (family == f).astype(np.int64)
     df.attrs["degenerate_counts"] = counts
-    return df
-
-
-def run_compute_metrics(candidates_path, object_files, sidecar, out_path, *, params=None, log=None) -> pd.DataFrame:
-    """Workflow entry: ``results/{hand}/{object}/metrics.parquet`` from the candidates.
-
-    ``object_files`` is an :class:`graspqm.objects.ObjectFiles` (the rule's declared inputs)
-    or a stage folder ``results/objects/{object}/``.
-    """
-    log = log or logging.getLogger(__name__)
-    params = dict(params or {})
-    unknown = set(params) - {"mu", "cone_edges", "soft_finger"}
-    if unknown:
-        raise InputError(None, f"unknown key(s) {sorted(unknown)}", key="metrics")
-    t0 = time.perf_counter()
-    candidates = read_parquet(candidates_path)
-    obj = load_object(object_files)
-    hand = load_hand(sidecar)
-    df = candidate_metrics(candidates, obj.properties, hand, **params)
-    seconds = time.perf_counter() - t0
-    log.info("%d candidates -> metrics in %.2f s (%.0f grasps/s)", len(df), seconds, len(df) / max(seconds, 1e-9))
-    log.info("degenerate grasps by case: %s", df.attrs.get("degenerate_counts", {}))
-    write_parquet(df, out_path)
     return df

@@ -22,7 +22,8 @@ from .errors import InputError
 from .hands import load_hand
 from .io import read_parquet
 from .metrics import candidate_metrics
-from .objects import load_object, run_prepare_object
+from .objects import load_object
+from .stages.objects import run_prepare_object
 from .thresholds import normalise
 from .tracking import load_model
 

@@ -15,20 +15,13 @@ execution") gives the figures of the default study.
 
 from __future__ import annotations
 
-import logging
-import time
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from sklearn.metrics import roc_auc_score
 
 from .errors import InputError
-from .hands import load_hand
-from .io import read_parquet, write_parquet, write_text
 from .metrics import SEVEN, candidate_metrics
-from .objects import load_object
-from .report import markdown_table, plot_metric_auc
 
 #: Realised contacts this close (m) to the planned ones, on the same links, follow the plan.
 MATCH_TOL = 0.005
@@ -147,28 +140,6 @@ def realised_metrics(executions: pd.DataFrame, candidates: pd.DataFrame, propert
     metrics = m.drop(columns=["grasp_id"]).reset_index(drop=True)
     metrics.attrs = {}
     return pd.concat([out.reset_index(drop=True), metrics], axis=1)
-
-
-def run_compute_realised_metrics(executions_path, candidates_path, object_files, sidecar, out_path, *, params=None,
-                                 log: logging.Logger | None = None) -> pd.DataFrame:
-    """Workflow entry: ``results/{hand}/{object}/metrics_realised.parquet``.
-
-    ``object_files`` is an :class:`graspqm.objects.ObjectFiles` (the rule's declared inputs)
-    or a stage folder ``results/objects/{object}/``.
-    """
-    log = log or logging.getLogger(__name__)
-    t0 = time.perf_counter()
-    executions = read_parquet(executions_path)
-    candidates = read_parquet(candidates_path)
-    df = realised_metrics(executions, candidates, load_object(object_files).properties, load_hand(sidecar),
-                          **dict(params or {}))
-    n_nominal = int((executions["nominal"] & (executions["outcome"] != "excluded")).sum())
-    log.info("%d nominal non-excluded executions -> %d realised grasps in %.2f s; %d follow the plan within "
-             "%.0f mm, median closing shift %.1f mm", n_nominal, len(df), time.perf_counter() - t0,
-             int(df["follows_plan"].sum()) if len(df) else 0, 1000 * MATCH_TOL,
-             float(df["closing_shift_mm"].median()) if len(df) else float("nan"))
-    write_parquet(df, out_path)
-    return df
 
 
 def plan_vs_execution(realised: pd.DataFrame, planned_metrics: pd.DataFrame) -> pd.DataFrame:
@@ -310,57 +281,3 @@ def family_table(candidates: pd.DataFrame, datasets: pd.DataFrame, summaries: pd
     shares = clusters.groupby(["hand", "family"])["category"].value_counts(normalize=True).unstack(fill_value=0.0)
     out = out.join(shares.reindex(columns=["robust", "fragile", "futile"], fill_value=0.0).add_suffix("_share"))
     return out.reset_index()
-
-
-def run_compare_plan_and_execution(realised_paths, metrics_paths, tables: dict, figure, log=None,
-                                   datasets_paths=(), candidates_paths=(), summaries_paths=()) -> dict:
-    """Workflow entry: the plan-vs-execution table, the planned-vs-realised metric AUCs and the
-    label shares per preshape value of the study.
-
-    ``tables``: ``plan_csv``, ``plan_md``, ``auc_csv``, ``auc_md`` (and ``preshape_md``
-    with ``datasets_paths`` and ``candidates_paths``) -> paths; ``figure``: the AUC figure.
-    """
-    log = log or logging.getLogger(__name__)
-    realised = pd.concat([_with_hand(read_parquet(p), p) for p in realised_paths], ignore_index=True)
-    planned = pd.concat([read_parquet(p, columns=["grasp_id", *SEVEN, "force_closure"]) for p in metrics_paths],
-                        ignore_index=True)
-    plan = plan_vs_execution(realised, planned)
-    auc = metric_success_auc(realised, planned)
-    plan.to_csv(tables["plan_csv"], index=False)
-    auc.to_csv(tables["auc_csv"], index=False)
-    write_text("Plan and execution, nominal executions (results/{hand}/{object}/metrics_realised.parquet)\n\n"
-               + markdown_table(plan.round(3)) + "\n", tables["plan_md"])
-    write_text("ROC AUC of each metric alone against stable, nominal executions: planned vs realised grasp\n\n"
-               + markdown_table(auc.round(3)) + "\n", tables["auc_md"])
-    plot_metric_auc(auc, figure)
-    log.info("plan vs execution\n%s", plan.to_string())
-    out = {"plan": plan, "auc": auc}
-    if "preshape_md" in tables:
-        ds = pd.concat([read_parquet(p, columns=["grasp_id", "hand", "category"]) for p in datasets_paths],
-                       ignore_index=True)
-        cands = pd.concat([read_parquet(p) for p in candidates_paths], ignore_index=True)
-        out["preshape"] = pre = preshape_labels(ds, cands)
-        write_text("Label shares of the clusters per preshape value (angles in degrees)\n\n"
-                   + markdown_table(pre.round(3)) + "\n", tables["preshape_md"])
-        log.info("labels per preshape value\n%s", pre.to_string())
-    if "families_md" in tables:
-        ds = pd.concat([read_parquet(p, columns=["grasp_id", "hand", "weight_variant", "binary", "category"])
-                        for p in datasets_paths], ignore_index=True)
-        cands = pd.concat([read_parquet(p) for p in candidates_paths], ignore_index=True)
-        summ = pd.concat([read_parquet(p).assign(hand=Path(p).parent.parent.name) for p in summaries_paths],
-                         ignore_index=True) if summaries_paths else None
-        out["families"] = fam = family_table(cands, ds, summ)
-        fam.to_csv(tables["families_csv"], index=False)
-        write_text("Grasp families per hand: candidates, acceptance of the family's attempts, palm contact, "
-                   "contacts within 30 deg of antipodal, voting executions, success rate and cluster label shares "
-                   "(docs/candidates.md, Grasp families)\n\n" + markdown_table(fam.round(3)) + "\n",
-                   tables["families_md"])
-        log.info("grasp families\n%s", fam.to_string())
-    return out
-
-
-def _with_hand(df: pd.DataFrame, path) -> pd.DataFrame:
-    """The hand of a ``results/{hand}/{object}/metrics_realised.parquet`` table, from its grasp ids."""
-    df = df.copy()
-    df.insert(0, "hand", [g.split(":", 1)[0] for g in df["grasp_id"]] if len(df) else pd.Series(dtype=object))
-    return df

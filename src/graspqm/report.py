@@ -10,8 +10,8 @@ Colours are the same in every figure and in the grasp renders
 (:mod:`graspqm.render`): Robust green, Fragile amber, Futile red; Stable shares
 Robust's green and Unstable Futile's red.
 
-:func:`build_figures` maps named input files to named outputs (what the workflow's
-report rule calls); :func:`run_summary` counts the run: candidates sampled and
+:func:`graspqm.stages.report.run_plot_figures` maps named input files to named outputs (the
+workflow's ``plot_figures`` rule); :func:`run_summary` counts the run: candidates sampled and
 rejected by reason, executions by outcome and failure mode, dataset sizes.
 """
 
@@ -30,7 +30,7 @@ import numpy as np
 import pandas as pd
 
 from .errors import InputError
-from .io import atomic_path, read_csv, read_parquet, write_text
+from .io import atomic_path, read_csv, write_text
 from .labels import BINARY, CATEGORIES, OUTCOMES, SEVEN, SEVEN_NORM  # noqa: F401 (SEVEN re-exported)
 from .labels import wilson_interval  # noqa: F401 (one Wilson interval: the datasets' and the figures')
 from .palette import CATEGORY_COLOURS, HAND_COLOURS, OURS_COLOURS, PAPER_COLOURS, hex_to_rgb  # noqa: F401
@@ -43,21 +43,6 @@ FAILURE_MODES: tuple[str, ...] = (
     "approach_collision", "object_moved_before_grasp", "dropped_while_closing", "slipped_during_lift",
     "dropped_during_hold", "unstable_simulation",
 )
-
-#: Output names :func:`build_figures` knows, and the inputs each needs.
-FIGURES: dict[str, tuple[str, ...]] = {
-    "distributions": ("datasets",),
-    "correlation": ("correlations",),
-    "label_counts": ("datasets",),
-    "failure_modes": ("executions",),
-    "confusion": ("confusions",),
-    "table1": ("table1",),
-    "table2": ("table2",),
-    "success_rates": ("executions",),
-    "run_summary_csv": ("candidates_summaries", "executions", "datasets"),
-    "run_summary_md": ("candidates_summaries", "executions", "datasets"),
-    "run_summary_html": ("candidates_summaries", "executions", "datasets"),
-}
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -688,154 +673,3 @@ def write_run_summary(summary: RunSummary, csv: str | os.PathLike | None = None,
         write_text(summary.html(), html)
 
 
-# ----------------------------------------------------------------------------- inputs
-
-
-def _read_parquet(path, columns=None) -> pd.DataFrame:
-    """The table, or those of ``columns`` it has; an unreadable file is an InputError naming it."""
-    if columns is not None:
-        import pyarrow.parquet as pq
-
-        try:
-            have = set(pq.read_schema(path).names)
-        except Exception:  # missing or corrupt: read_parquet says which, naming the file
-            return read_parquet(path)
-        columns = [c for c in columns if c in have]
-    return read_parquet(path, columns)
-
-
-def concat_tables(paths: Sequence[str | os.PathLike], columns: Sequence[str] | None = None,
-                  unique: Sequence[str] | None = None) -> pd.DataFrame:
-    """Read and concatenate Parquet tables; drop repeated rows by ``unique`` columns (a combined dataset
-    repeats the per-hand ones)."""
-    frames = [_read_parquet(p, columns) for p in paths]
-    if not frames:
-        return pd.DataFrame(columns=list(columns or []))
-    df = pd.concat(frames, ignore_index=True)
-    if unique:
-        keys = [c for c in unique if c in df.columns]
-        if keys:
-            df = df.drop_duplicates(keys, ignore_index=True)
-    return df
-
-
-EXECUTION_KEY = ("grasp_id", "trial", "stable_pose", "weight_variant")
-
-
-def read_candidate_summaries(paths: Sequence[str | os.PathLike]) -> pd.DataFrame:
-    """Concatenate ``results/{hand}/{object}/candidates_summary.parquet`` tables; hand and object come from
-    the table's columns, else from the path."""
-    frames = []
-    for p in paths:
-        df = _read_parquet(p)
-        require(df, ["reason", "count"], str(p))
-        if "hand" not in df.columns:
-            df = df.assign(hand=Path(p).parent.parent.name)
-        if "object" not in df.columns:
-            df = df.assign(object=Path(p).parent.name)
-        if "family" in df.columns:  # per-family rows break the totals down; the totals are family "all"
-            df = df[(df["family"] == "all") & (df["reason"] != "lines_redrawn")]
-        frames.append(df[["hand", "object", "reason", "count"]])
-    return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=["hand", "object", "reason",
-                                                                                     "count"])
-
-
-def _correlation_of(path) -> tuple[str, pd.DataFrame]:
-    """(hand, matrix) from ``results/{hand}/metric_correlation.parquet`` (or a CSV with the index first)."""
-    p = Path(path)
-    if p.suffix == ".csv":
-        df = read_csv(p, index_col=0)
-    else:
-        df = _read_parquet(p)
-        # Parquet may keep the index as a column: put the metric names back as the index
-        if list(df.index) != list(df.columns):
-            name_col = next((c for c in df.columns if not pd.api.types.is_numeric_dtype(df[c])), None)
-            if name_col is not None:
-                df = df.set_index(name_col)
-                df.index.name = None
-    return p.parent.name, df
-
-
-def _confusion_title(path) -> str:
-    parts = Path(path).parent.parts
-    if "models" in parts:
-        parts = parts[parts.index("models") + 1:]
-        return "/".join(parts[-5:]) or Path(path).stem
-    return Path(path).stem.removeprefix("confusion_").replace("_", " ")
-
-
-def build_figures(inputs: Mapping[str, Sequence[str | os.PathLike]],
-                  outputs: Mapping[str, str | os.PathLike]) -> dict[str, Path]:
-    """Make every output named in ``outputs`` from the named input file lists.
-
-    Parameters
-    ----------
-    inputs : mapping
-        ``datasets`` (per-hand datasets), ``correlations``
-        (``results/{hand}/metric_correlation.parquet``), ``executions``, ``confusions``
-        (``.../confusion.csv``), ``table1``, ``table2`` (CSV), ``candidates_summaries``.
-        Each a list of paths (a single path is accepted).
-    outputs : mapping
-        Keys of :data:`FIGURES` -> paths. Unknown keys raise.
-
-    Returns
-    -------
-    dict of str -> Path
-    """
-    unknown = sorted(set(outputs) - set(FIGURES))
-    if unknown:
-        raise InputError(None, f"unknown output(s) {unknown}; known: {sorted(FIGURES)}", key="output")
-    ins = {k: [v] if isinstance(v, (str, os.PathLike)) else list(v) for k, v in inputs.items()}
-    for name in outputs:
-        missing = [k for k in FIGURES[name] if k not in ins]
-        if missing:
-            raise InputError(None, f"output {name!r} needs input(s) {missing}", key="input")
-    cache: dict[str, object] = {}
-
-    def datasets() -> pd.DataFrame:
-        if "datasets" not in cache:
-            cache["datasets"] = concat_tables(ins["datasets"], unique=EXECUTION_KEY)
-        return cache["datasets"]
-
-    def executions() -> pd.DataFrame:
-        if "executions" not in cache:
-            cache["executions"] = concat_tables(
-                ins["executions"], columns=[*EXECUTION_KEY, "hand", "object", "outcome", "failure_mode"],
-                unique=EXECUTION_KEY)
-        return cache["executions"]
-
-    done: dict[str, Path] = {}
-    for name, out in outputs.items():
-        log.info("making %s -> %s", name, out)
-        if name == "distributions":
-            done[name] = plot_metric_distributions(datasets(), out, source="datasets")
-        elif name == "correlation":
-            done[name] = plot_correlation(dict(_correlation_of(p) for p in ins["correlations"]), out)
-        elif name == "label_counts":
-            done[name] = plot_label_counts(datasets(), out, source="datasets")
-        elif name == "failure_modes":
-            done[name] = plot_failure_modes(executions(), out)
-        elif name == "confusion":
-            # an empty file stands for "no model of that kind ran" (too little data)
-            done[name] = plot_confusion_matrices({_confusion_title(p): read_confusion(p) for p in ins["confusions"]
-                                                  if Path(p).stat().st_size > 0}, out)
-        elif name in ("table1", "table2"):
-            tables = [read_csv(p) for p in ins[name]]
-            title = {"table1": "Table I: one metric as the feature (Barrett)",
-                     "table2": "Table II: all seven metrics, both hands"}[name]
-            done[name] = plot_paper_comparison(pd.concat(tables, ignore_index=True), out, title=title,
-                                               source=", ".join(map(str, ins[name])))
-        elif name == "success_rates":
-            done[name] = plot_success_rates(executions(), out)
-        elif name in ("run_summary_csv", "run_summary_md", "run_summary_html"):
-            if "summary" not in cache:
-                ds = {Path(p).stem: _read_parquet(p) for p in ins["datasets"]}
-                s = run_summary(read_candidate_summaries(ins["candidates_summaries"]), executions(), ds)
-                cache["summary"] = s
-                log.info("run summary\n%s", s.markdown())
-            s = cache["summary"]
-            write_run_summary(s, csv=out if name == "run_summary_csv" else None,
-                              md=out if name == "run_summary_md" else None,
-                              html=out if name == "run_summary_html" else None)
-            done[name] = Path(out)
-    return done

@@ -132,26 +132,3 @@ def sensitivity_markdown(table: pd.DataFrame, headline: str, note: str = "") -> 
             "clusters labelled under both whose category differs from the headline's; `test_*`: Table II test "
             "accuracy (grouped split) of the classifier trained and tested on that policy's labels.\n\n")
     return head + markdown_table(t) + ("\n\n" + note if note else "") + "\n"
-
-
-def run_label_sensitivity(executions_paths, metrics_paths, out_csv, out_md, out_html=None, *, headline, min_votes,
-                          seed, settle_fragile=False,
-                          cv_folds, test_size, table2_dataset, table2_hands, grids=None, log=None):
-    """Workflow entry: ``results/tables/label_sensitivity.{csv,md}``."""
-    from .io import read_parquet, write_text
-
-    log = log or LOG
-    table = label_sensitivity([read_parquet(p) for p in executions_paths], [read_parquet(p) for p in metrics_paths],
-                              headline=headline, min_votes=min_votes, settle_fragile=settle_fragile,
-                              table2_dataset=table2_dataset,
-                              table2_hands=table2_hands, seed=seed, cv_folds=cv_folds, test_size=test_size,
-                              grids=grids)
-    log.info("label sensitivity:\n%s", table.to_string(index=False))
-    write_text(table.to_csv(index=False), out_csv)
-    write_text(sensitivity_markdown(table, headline), out_md)
-    if out_html is not None:
-        from .tables import to_html_page
-
-        write_text(to_html_page([("", table.round(3))], f"Labels under each exclusion policy (headline: "
-                                f"{headline})"), out_html)
-    return table

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .io import atomic_path, read_parquet, write_parquet, write_text
+from .io import atomic_path, write_text
 from .labels import SEVEN
 from .models import PAPER_CLASSIFIERS
 
@@ -316,22 +316,6 @@ def write_all_tables(results: pd.DataFrame, out_dir: str | os.PathLike, table1_d
                                "Beyond the paper: best classifier per dataset, labels, features, split",
                                "tab:summary"),
     }
-
-
-def run_make_tables(results_paths, out_dir, *, table1_dataset=None, table2_dataset=None, log=None):
-    """Workflow entry: gather every model job's results; write ``results.parquet`` and the tables."""
-    results = pd.concat([read_parquet(p) for p in results_paths], ignore_index=True)
-    write_parquet(results, Path(out_dir) / "model_results.parquet")
-    ok = results["status"].eq("ok") if "status" in results else pd.Series(True, index=results.index)
-    if log and (~ok).any():
-        log.warning("%d of %d experiments were skipped for too little data; they are left out of the tables",
-                    int((~ok).sum()), len(results))
-    files = write_all_tables(results[ok], out_dir, table1_dataset, table2_dataset)
-    for name, path in write_confusions(results[ok], out_dir, table2_dataset).items():
-        files.setdefault("confusion", []).append(path)
-    if log:
-        log.info("%d experiments -> %s", len(results), sorted(str(f) for fs in files.values() for f in fs))
-    return results
 
 
 #: The confusion matrices the report shows: (file stem, which models).

@@ -14,7 +14,6 @@ import numpy as np
 import pandas as pd
 
 from .errors import InputError
-from .io import read_parquet, write_parquet
 from .metrics import SEVEN
 
 METHODS = ("percentile", "minmax")
@@ -159,31 +158,3 @@ def spearman_matrix(metrics_df: pd.DataFrame, columns: Sequence[str] = SEVEN) ->
 
 #: Columns the thresholds stage normalises: the seven and the Ferrari-Canny epsilon.
 NORMALISED = (*SEVEN, "epsilon")
-
-
-def run_fit_thresholds(metric_paths, hand, out_thresholds, out_correlation, *, params=None, log=None):
-    """Workflow entry: ``results/{hand}/thresholds.parquet`` and the Spearman matrix over a hand's objects."""
-    import logging
-
-    log = log or logging.getLogger(__name__)
-    params = dict(params or {})
-    frames = [read_parquet(p) for p in metric_paths]
-    df = pd.concat(frames, ignore_index=True)
-    thr = fit_thresholds(df, hand, columns=NORMALISED, **params)
-    corr = spearman_matrix(df)
-    log.info("%s: thresholds over %d candidates of %d objects (%s)", hand, len(df), len(frames), params or "defaults")
-    log.info("\n%s", thr.to_string(index=False))
-    write_parquet(thr, out_thresholds)
-    write_parquet(corr.reset_index(names="metric"), out_correlation)
-    return thr, corr
-
-
-def run_normalise(metrics_path, thresholds_path, out_path, *, log=None):
-    """Workflow entry: ``metrics_norm.parquet`` = the raw metrics plus ``*_norm`` columns."""
-    df = read_parquet(metrics_path)
-    thr = read_parquet(thresholds_path)
-    out = normalise(df, thr)
-    if log:
-        log.info("normalised %d grasps with %s", len(out), thresholds_path)
-    write_parquet(out, out_path)
-    return out

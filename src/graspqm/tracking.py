@@ -40,8 +40,7 @@ import pandas as pd
 
 from . import __version__
 from .errors import InputError
-from .io import read_parquet, write_parquet
-from .models import ExperimentResult, ExperimentSpec, InsufficientData, run_experiment
+from .models import ExperimentResult, ExperimentSpec, run_experiment
 
 log = logging.getLogger(__name__)
 
@@ -467,44 +466,6 @@ def select_and_log(dataset: pd.DataFrame, specs: Sequence[ExperimentSpec], conte
                      # true labels as rows; kept in the results table for the report's figures
                      "confusion": result.confusion.to_json(orient="split")})
     return pd.DataFrame(rows)
-
-
-def run_select_models(dataset_path, specs, out_results, *, tracking_uri, experiment, study, hands, objects,
-                      config_digest, seed, cv_folds=5, test_size=0.2, log=None) -> pd.DataFrame:
-    """Workflow entry: one model-selection job (a dataset x label scheme x feature set).
-
-    ``specs`` are :meth:`ExperimentSpec.to_dict` dicts (the rule's params, so that
-    editing one classifier's grid reruns only the jobs that use it).
-    """
-    log = log or logging.getLogger(__name__)
-    dataset = read_parquet(dataset_path)
-    specs = [ExperimentSpec.from_dict(s) for s in specs]
-    context = RunContext(uri=tracking_uri, experiment=experiment, study=study, hands=list(hands),
-                         objects=list(objects), config_digest=config_digest, test_size=test_size,
-                         dataset_source=str(Path(dataset_path).resolve()))
-    t0 = time.perf_counter()
-    rows = []
-    skipped = 0
-    logged_dataset = training_dataset(dataset, specs[0].dataset, context.dataset_source) if specs else None
-    for k, spec in enumerate(specs, 1):
-        try:
-            df = select_and_log(dataset, [spec], context, seed=seed, cv_folds=cv_folds, test_size=test_size,
-                                mlflow_dataset=logged_dataset)
-        except InsufficientData as e:
-            skipped += 1
-            log.warning("[%d/%d] skipped: %s", k, len(specs), e)
-            row = {k_: v for k_, v in spec.to_dict().items() if k_ != "grid"}
-            rows.append(pd.DataFrame([{**row, "status": "skipped", "reason": str(e)}]))
-            continue
-        df["status"], df["reason"] = "ok", ""
-        r = df.iloc[0]
-        log.info("[%d/%d] %s: cv %.3f +- %.3f, test %.3f (baseline %.3f), %.1f s", k, len(specs), spec.name,
-                 r["cv_mean"], r["cv_std"], r["test_accuracy"], r["baseline_accuracy"], time.perf_counter() - t0)
-        rows.append(df)
-    out = pd.concat(rows, ignore_index=True) if rows else pd.DataFrame()
-    log.info("%d experiments run, %d skipped for too little data", len(specs) - skipped, skipped)
-    write_parquet(out, out_results)
-    return out
 
 
 def _model_uri(uri: str, run_id: str) -> str:

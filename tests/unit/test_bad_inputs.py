@@ -22,9 +22,11 @@ import yaml
 
 from graspqm.configcheck import check_config, config_path, validate_config
 from graspqm.errors import InputError
-from graspqm.hands import load_hand, run_check_hand
+from graspqm.hands import load_hand
 from graspqm.io import read_parquet, write_parquet
-from graspqm.objects import load_object, prepare_object, run_prepare_object
+from graspqm.objects import load_object, prepare_object
+from graspqm.stages.hands import run_check_hand
+from graspqm.stages.objects import run_prepare_object
 
 from .test_hands import write_user_hand
 
@@ -331,7 +333,7 @@ def truncated_candidates_parquet(tmp):
 
 @case
 def truncated_metrics_input_of_a_job(tmp):
-    from graspqm.thresholds import run_normalise
+    from graspqm.stages.metrics import run_normalise
 
     metrics = tmp / "metrics.parquet"
     write_parquet(pd.DataFrame({"grasp_id": ["a", "b"], "Q_A1": [0.1, 0.2]}), metrics)

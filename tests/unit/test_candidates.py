@@ -17,12 +17,13 @@ import trimesh
 from scipy.spatial.transform import Rotation
 
 from graspqm.candidates import REASONS, CandidateSampler, SamplerParams, fibonacci_sphere, palm_rotations, \
-    _inverse, run_sample_candidates, sample_candidates
+    _inverse, sample_candidates
 from graspqm.convex import convex_parts_text
 from graspqm.hands import load_hand
 from graspqm.io import write_json, write_text
 from graspqm.kinematics import fk
 from graspqm.objects import ObjectModel, load_mesh, obj_text, prepare_object
+from graspqm.stages.candidates import run_sample_candidates
 
 ROOT = Path(__file__).resolve().parents[2]
 HANDS = ROOT / "config" / "hands"

@@ -18,9 +18,10 @@ from scipy.spatial.transform import Rotation
 
 from graspqm.candidates import sample_candidates
 from graspqm.hands import load_hand
-from graspqm.objects import load_object, run_prepare_object
+from graspqm.objects import load_object
 from graspqm.realised import compare_to_plan
 from graspqm.simulation import Protocol, Trial, World, execute
+from graspqm.stages.objects import run_prepare_object
 from graspqm.hands import joint_caps
 
 REPO = Path(__file__).resolve().parents[2]

@@ -15,8 +15,9 @@ import yaml
 
 from graspqm import hand_builders
 from graspqm.errors import InputError
-from graspqm.hands import hand_summary, load_hand, run_check_hand
+from graspqm.hands import hand_summary, load_hand
 from graspqm.kinematics import fk
+from graspqm.stages.hands import run_check_hand
 
 HANDS_DIR = Path(__file__).resolve().parents[2] / "config" / "hands"
 HANDS = ["barrett", "sdh", "parallel_jaw"]

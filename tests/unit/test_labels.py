@@ -196,7 +196,7 @@ def test_build_dataset_logs_the_short_cluster_count(executions, tmp_path, caplog
     import logging
 
     from graspqm.io import write_parquet
-    from graspqm.labels import run_build_dataset
+    from graspqm.stages.labels import run_build_dataset
 
     ids = sorted(executions["grasp_id"].unique())
     write_parquet(executions, tmp_path / "ex.parquet")

@@ -12,7 +12,8 @@ import trimesh
 
 from graspqm import convex, objects
 from graspqm.errors import InputError
-from graspqm.objects import ObjectFiles, ObjectProperties, load_mesh, load_object, prepare_object, run_prepare_object
+from graspqm.objects import ObjectFiles, ObjectProperties, load_mesh, load_object, prepare_object
+from graspqm.stages.objects import run_prepare_object
 from graspqm.standins import make_standin
 
 

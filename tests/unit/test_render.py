@@ -19,6 +19,7 @@ from graspqm.hands import load_hand
 from graspqm.kinematics import fk
 from graspqm.labels import CATEGORIES
 from graspqm.palette import CATEGORY_COLOURS, hex_to_rgb
+from graspqm.stages.report import run_render_grasps
 
 HANDS_DIR = Path(__file__).resolve().parents[2] / "config" / "hands"
 SIZE = 160
@@ -197,7 +198,7 @@ def test_pick_examples_takes_n_per_category_reproducibly(hand):
 @pytest.fixture(scope="module")
 def stage_files(hand, box, tmp_path_factory):
     """A prepared object folder, a candidates table and a dataset, as the stages write them."""
-    from graspqm.objects import run_prepare_object
+    from graspqm.stages.objects import run_prepare_object
 
     tmp = tmp_path_factory.mktemp("stage")
     box.export(tmp / "box.obj")
@@ -213,7 +214,7 @@ def test_hand_examples_and_contact_sheet_from_stage_files(stage_files, tmp_path)
     obj_dir, cands_file, ds_file = stage_files
     out = tmp_path / "figures" / "grasps" / "barrett"
     sheet = tmp_path / "figures" / "grasps" / "barrett_contact_sheet.png"
-    index = gf.render_hand_examples(HANDS_DIR / "barrett" / "hand.yaml", [cands_file],
+    index = run_render_grasps(HANDS_DIR / "barrett" / "hand.yaml", [cands_file],
                                     [obj_dir / "properties.json"], [ds_file], out, sheet,
                                     n_per_category=1, size=SIZE, gif=tmp_path / "readme.gif",
                                     frames_dir=tmp_path / "readme_frames")

@@ -11,6 +11,7 @@ from PIL import Image
 
 from graspqm import report as rp
 from graspqm.errors import InputError
+from graspqm.stages import report as stage
 
 HANDS = ("barrett", "sdh")
 OBJECTS = ("bottle", "lemon")
@@ -128,31 +129,31 @@ def write_inputs(ex: pd.DataFrame, ds: pd.DataFrame, res) -> dict[str, list]:
 
 @pytest.fixture(scope="module")
 def built(tables, tmp_path_factory):
-    """Every output of :func:`build_figures`, made once from files."""
+    """Every output of :func:`graspqm.stages.report.run_plot_figures`, made once from files."""
     ex, ds = tables
     res = tmp_path_factory.mktemp("report") / "results"
     inputs = write_inputs(ex, ds, res)
-    outputs = {k: res / "figures" / f"{k}.png" for k in rp.FIGURES if not k.startswith("run_summary")}
+    outputs = {k: res / "figures" / f"{k}.png" for k in stage.FIGURES if not k.startswith("run_summary")}
     outputs["run_summary_csv"] = res / "tables" / "run_summary.csv"
     outputs["run_summary_md"] = res / "tables" / "run_summary.md"
     outputs["run_summary_html"] = res / "tables" / "run_summary.html"
-    return inputs, outputs, rp.build_figures(inputs, outputs)
+    return inputs, outputs, stage.run_plot_figures(inputs, outputs)
 
 
-@pytest.mark.parametrize("name", [k for k in rp.FIGURES if not k.startswith("run_summary")])
+@pytest.mark.parametrize("name", [k for k in stage.FIGURES if not k.startswith("run_summary")])
 def test_every_figure_is_written_and_not_blank(built, name):
     _, outputs, done = built
     assert done[name] == outputs[name]
     assert_not_blank(outputs[name])
 
 
-def test_build_figures_reads_hand_and_object_from_the_paths(built):
+def test_plot_figures_reads_hand_and_object_from_the_paths(built):
     inputs, outputs, _ = built
     summary = pd.read_csv(outputs["run_summary_csv"])
     hit = summary[(summary["section"] == "candidates") & (summary["scope"] == "sdh/lemon")
                   & (summary["item"] == "rejected: no_contact")]
     assert hit["count"].tolist() == [12]
-    assert rp._confusion_title(inputs["confusions"][0]) == "both/category3/seven/tree"
+    assert stage._confusion_title(inputs["confusions"][0]) == "both/category3/seven/tree"
     assert outputs["run_summary_md"].read_text().startswith("# Run summary")
     page = outputs["run_summary_html"].read_text()
     assert page.count("<table") == 4 and "rejected: no_contact" in page
@@ -176,11 +177,11 @@ def test_plot_figures_script_passes_named_inputs_and_outputs(built, tmp_path):
     assert "Run summary" in (tmp_path / "log.txt").read_text()  # the counts go to the log too
 
 
-def test_build_figures_names_a_missing_input(tmp_path):
+def test_plot_figures_names_a_missing_input(tmp_path):
     with pytest.raises(InputError, match="needs input"):
-        rp.build_figures({}, {"label_counts": tmp_path / "l.png"})
+        stage.run_plot_figures({}, {"label_counts": tmp_path / "l.png"})
     with pytest.raises(InputError, match="unknown output"):
-        rp.build_figures({}, {"pie_chart": tmp_path / "p.png"})
+        stage.run_plot_figures({}, {"pie_chart": tmp_path / "p.png"})
 
 
 def test_metric_distributions_survive_constant_and_missing_categories(tmp_path):

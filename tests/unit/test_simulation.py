@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation
 
 from graspqm.errors import InputError
 from graspqm.hands import load_hand
-from graspqm.objects import load_object, run_prepare_object
+from graspqm.objects import load_object
 from graspqm.simulation import (
     EXECUTION_COLUMNS,
     Protocol,
@@ -30,6 +30,7 @@ from graspqm.simulation import (
     shard_candidates,
 )
 from graspqm.simulation.shard import TIMING_COLUMNS
+from graspqm.stages.objects import run_prepare_object
 
 REPO = Path(__file__).resolve().parents[2]
 SIDE = 0.05  # m, the box's edge

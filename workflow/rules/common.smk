@@ -37,7 +37,7 @@ MODEL_JOBS = group_specs(
 )
 MLFLOW_URI = tracking_uri("results")
 
-# The report's figures (graspqm.report.FIGURES keys -> files).
+# The report's figures (graspqm.stages.report.FIGURES keys -> files).
 FIGURES = {
     "distributions": "results/figures/metric_distributions.png",
     "correlation": "results/figures/metric_correlation.png",

@@ -1,6 +1,6 @@
 """One labelled dataset: every non-excluded execution of its hands, with cluster labels and features."""
 
-from graspqm.labels import run_build_dataset
+from graspqm.stages.labels import run_build_dataset
 from graspqm.logs import setup_logging
 
 log = setup_logging(snakemake.log[0])  # noqa: F821 (snakemake injects the object)

@@ -1,7 +1,7 @@
 """Plan vs execution over the nominal executions, and each metric's AUC on the planned and the realised grasp."""
 
 from graspqm.logs import setup_logging
-from graspqm.realised import run_compare_plan_and_execution
+from graspqm.stages.report import run_compare_plan_and_execution
 
 log = setup_logging(snakemake.log[0])  # noqa: F821 (snakemake injects the object)
 out = snakemake.output  # noqa: F821

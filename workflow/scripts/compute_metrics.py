@@ -1,7 +1,7 @@
 """The seven quality metrics (and extras) of one hand x object's candidates."""
 
 from graspqm.logs import setup_logging
-from graspqm.metrics import run_compute_metrics
+from graspqm.stages.metrics import run_compute_metrics
 from graspqm.objects import ObjectFiles
 
 log = setup_logging(snakemake.log[0])  # noqa: F821 (snakemake injects the object)

@@ -2,7 +2,7 @@
 
 from graspqm.logs import setup_logging
 from graspqm.objects import ObjectFiles
-from graspqm.realised import run_compute_realised_metrics
+from graspqm.stages.metrics import run_compute_realised_metrics
 
 log = setup_logging(snakemake.log[0])  # noqa: F821 (snakemake injects the object)
 run_compute_realised_metrics(

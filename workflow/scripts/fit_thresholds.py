@@ -1,7 +1,7 @@
 """Per-hand normalisation thresholds and the Spearman matrix of the raw metrics."""
 
 from graspqm.logs import setup_logging
-from graspqm.thresholds import run_fit_thresholds
+from graspqm.stages.metrics import run_fit_thresholds
 
 log = setup_logging(snakemake.log[0])  # noqa: F821 (snakemake injects the object)
 run_fit_thresholds(

@@ -1,7 +1,7 @@
 """Gather a hand x object's execution shards into results/{hand}/{object}/executions.parquet."""
 
 from graspqm.logs import setup_logging
-from graspqm.simulation.shard import run_gather
+from graspqm.stages.simulate import run_gather
 
 log = setup_logging(snakemake.log[0])  # noqa: F821 (snakemake injects the object)
 run_gather(

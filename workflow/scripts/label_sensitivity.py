@@ -1,7 +1,7 @@
 """Labels and Table II accuracies under each exclusion policy (results/tables/label_sensitivity.{csv,md})."""
 
 from graspqm.logs import setup_logging
-from graspqm.sensitivity import run_label_sensitivity
+from graspqm.stages.labels import run_label_sensitivity
 
 log = setup_logging(snakemake.log[0])  # noqa: F821 (snakemake injects the object)
 p = snakemake.params  # noqa: F821

@@ -3,7 +3,7 @@
 from pathlib import Path
 
 from graspqm.logs import setup_logging
-from graspqm.tables import run_make_tables
+from graspqm.stages.models import run_make_tables
 
 log = setup_logging(snakemake.log[0])  # noqa: F821 (snakemake injects the object)
 run_make_tables(

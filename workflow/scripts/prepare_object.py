@@ -3,7 +3,7 @@
 from pathlib import Path
 
 from graspqm.logs import setup_logging
-from graspqm.objects import run_prepare_object
+from graspqm.stages.objects import run_prepare_object
 
 log = setup_logging(snakemake.log[0])  # noqa: F821 (snakemake injects the object)
 obj, prep, out = snakemake.params.object, snakemake.params.prep, snakemake.output  # noqa: F821

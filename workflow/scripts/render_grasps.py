@@ -8,7 +8,7 @@ sheet (PNG); optional gif and frames (directory).
 
 from graspqm.logs import setup_logging
 from graspqm.objects import ObjectFiles
-from graspqm.grasp_figures import render_hand_examples
+from graspqm.stages.report import run_render_grasps
 
 sm = snakemake  # noqa: F821 (snakemake injects the object)
 setup_logging(sm.log[0])
@@ -20,7 +20,7 @@ def paths(x):
 
 objects = [ObjectFiles(p, m, c) for p, m, c in
            zip(paths(sm.input.objects), paths(sm.input.meshes), paths(sm.input.convex), strict=True)]
-render_hand_examples(
+run_render_grasps(
     sm.input.sidecar, paths(sm.input.candidates), objects, paths(sm.input.datasets),
     sm.output.examples, sm.output.sheet,
     n_per_category=int(sm.params.n_per_category), seed=int(sm.params.seed), size=int(sm.params.get("size", 320)),

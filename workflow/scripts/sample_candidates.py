@@ -1,6 +1,6 @@
 """Plan one hand x object's candidate grasps: results/{hand}/{object}/candidates.parquet and the rejection summary."""
 
-from graspqm.candidates import run_sample_candidates
+from graspqm.stages.candidates import run_sample_candidates
 from graspqm.logs import setup_logging
 from graspqm.objects import ObjectFiles
 

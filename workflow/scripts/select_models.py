@@ -1,7 +1,7 @@
 """One model-selection job: every experiment of a dataset x label scheme x feature set, logged to MLflow."""
 
 from graspqm.logs import setup_logging
-from graspqm.tracking import run_select_models
+from graspqm.stages.models import run_select_models
 
 log = setup_logging(snakemake.log[0])  # noqa: F821 (snakemake injects the object)
 p = snakemake.params  # noqa: F821

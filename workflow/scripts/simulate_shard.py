@@ -2,7 +2,7 @@
 
 from graspqm.logs import setup_logging
 from graspqm.objects import ObjectFiles
-from graspqm.simulation.shard import run_simulate_shard
+from graspqm.stages.simulate import run_simulate_shard
 
 log = setup_logging(snakemake.log[0])  # noqa: F821 (snakemake injects the object)
 run_simulate_shard(
