@@ -65,6 +65,8 @@ def wilson_interval(k, n, confidence: float = 0.95) -> tuple[np.ndarray, np.ndar
 
 def voting_outcome(executions: pd.DataFrame, policy: str = "paper", source: str = "executions") -> np.ndarray:
     """Each execution's outcome under the exclusion ``policy`` (stable / unstable / excluded)."""
+    # imported here, not at the top: graspqm.simulation loads pybullet, which prints its build time on
+    # import, and labels is imported by the graspqm command (via models) and the figures
     from .simulation.protocol import EXCLUSION_POLICIES, policy_outcome
 
     if policy not in EXCLUSION_POLICIES:

@@ -34,6 +34,7 @@ from .io import atomic_path, read_csv, write_text
 from .labels import BINARY, CATEGORIES, OUTCOMES, SEVEN, SEVEN_NORM  # noqa: F401 (SEVEN re-exported)
 from .labels import wilson_interval  # noqa: F401 (one Wilson interval: the datasets' and the figures')
 from .palette import CATEGORY_COLOURS, HAND_COLOURS, OURS_COLOURS, PAPER_COLOURS, hex_to_rgb  # noqa: F401
+from .tables import to_html_page
 
 log = logging.getLogger(__name__)
 
@@ -542,8 +543,6 @@ class RunSummary:
 
     def html(self) -> str:
         """The sections as HTML tables in one page (the report shows it)."""
-        from .tables import to_html_page
-
         return to_html_page([(title, self.section(sec).reset_index() if (self.table["section"] == sec).any()
                               else pd.DataFrame()) for sec, title in _SECTION_TITLES.items()], "Run summary")
 

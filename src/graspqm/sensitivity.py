@@ -19,6 +19,8 @@ import numpy as np
 import pandas as pd
 
 from .labels import CATEGORIES, build_dataset
+from .models import DEFAULT_GRIDS, ExperimentSpec, InsufficientData, run_experiment
+from .report import markdown_table
 
 LOG = logging.getLogger(__name__)
 
@@ -47,8 +49,6 @@ def _changed(a: pd.DataFrame, b: pd.DataFrame) -> float:
 
 def _table2_accuracy(dataset: pd.DataFrame, name: str, seed: int, cv_folds: int, test_size: float,
                      grids: Mapping[str, Mapping] | None) -> dict:
-    from .models import DEFAULT_GRIDS, ExperimentSpec, InsufficientData, run_experiment
-
     grids = {**DEFAULT_GRIDS, **(grids or {})}
     out = {}
     for clf, scheme in TABLE2_RUNS:
@@ -122,8 +122,6 @@ def label_sensitivity(
 
 def sensitivity_markdown(table: pd.DataFrame, headline: str, note: str = "") -> str:
     """The table as Markdown, shares and accuracies to 3 decimals."""
-    from .report import markdown_table
-
     t = table.copy()
     for c in t.columns:
         if t[c].dtype.kind == "f":
