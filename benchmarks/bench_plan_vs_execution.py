@@ -33,7 +33,7 @@ sys.path.insert(0, str(REPO / "src"))
 from graspqm.hands import load_hand  # noqa: E402
 from graspqm.objects import load_object  # noqa: E402
 from graspqm.realised import compare_to_plan  # noqa: E402
-from graspqm.report import markdown_table  # noqa: E402
+from graspqm.tables import markdown_table  # noqa: E402
 from graspqm.simulation import run_shard  # noqa: E402
 
 PAIRS = [("barrett", "bottle_050"), ("barrett", "toaster_001"), ("sdh", "camera_015"), ("sdh", "bowl_022")]

@@ -31,7 +31,7 @@ REPO = Path(__file__).resolve().parents[1]
 def main(argv=None) -> pd.DataFrame:
     from graspqm.hands import load_hand
     from graspqm.objects import load_object
-    from graspqm.report import markdown_table
+    from graspqm.tables import markdown_table
     from graspqm.simulation.shard import run_shard
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])

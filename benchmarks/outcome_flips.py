@@ -134,7 +134,7 @@ def main(argv=None) -> pd.DataFrame:
         args.b = f"--chaos --hand {args.hand} --object {args.object} --configfile {args.configfile} --shift {args.shift}"
     else:
         table = compare(args.a, args.b)
-    from graspqm.report import markdown_table
+    from graspqm.tables import markdown_table
 
     md = markdown_table(table.round(4))
     print(md)

@@ -28,21 +28,26 @@ import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation
 
-from .closing import GUARD, TOUCH_TOL, make_strategy
-from .collision import ObjectCollider, fibonacci_sphere, hand_geometry, kdop_sweep, penetration_depth
+from .approach import ApproachMixin
+from .closing import make_strategy
+from .collision import ObjectCollider, fibonacci_sphere, penetration_depth
 from .errors import InputError
+from .feasibility import FeasibilityMixin
 from .families import FAMILIES, Draw, DrawContext, Opposition, opposition, palm_rotations, sample_surface
 from .families import draw as draw_attempts
 from .families import draw_families
+from .geometry import hand_geometry
 from .hands import check_families
 from .kinematics import fk
 from .rng import stream
+from .sampler_params import SamplerParams
+from .transforms import inverse_pose, pose_matrix
 
 LOG = logging.getLogger("graspqm.candidates")
 
-#: Rejection reasons, in the order the summary table lists them.
 #: Name of the pre-grasp aperture among the preshape draws (see HandModel.apertures).
 APERTURE = "aperture"
+#: Rejection reasons, in the order the summary table lists them.
 REASONS = ("missed_object", "approach_collision", "too_few_contacts", "penetration", "self_collision",
            "infeasible_in_every_pose", "family_not_met")
 
@@ -67,129 +72,12 @@ def _chunk_size(need: int, accepted: int, attempts: int) -> int:
     return int(min(hi, max(lo, 64 * math.ceil(1.25 * need * attempts / accepted / 64))))
 
 
-@dataclass(frozen=True)
-class SamplerParams:
-    """Sampler settings (metres, radians; the config gives degrees and millimetres).
-
-    Attributes
-    ----------
-    n_accepted : int
-        Accepted candidates wanted per hand x object.
-    max_attempts : int or None
-        Attempts (accepted + rejected) before giving up; default 20 x ``n_accepted``.
-    surface_fraction : float
-        Share of approach lines through a surface sample (the rest: sphere directions).
-    n_rolls : int
-        Roll angles about the approach axis, evenly spaced over a turn (0: continuous).
-    standoff : float
-        Pre-grasp distance back along the approach (m).
-    backoff_min, backoff_max : float
-        Precision family: after the first touch the hand backs off uniformly in
-        [backoff_min, backoff_max] (m), so its fingertips, not its palm, make the grasp.
-    families : dict of str to float, optional
-        Share of attempts per grasp family (:data:`graspqm.families.FAMILIES`); None: the
-        hand's own (sidecar ``families``).
-    power_offset : float
-        Power lines pass the centre of mass at up to this fraction of rho, sideways.
-    power_roll_sigma_deg : float
-        Spread (deg) of the power roll about the one that puts the hand's opposition axis
-        across the object's narrowest width.
-    pair_mu : float
-        Friction coefficient of the antipodal pair test (the metrics' ``mu``).
-    pair_depth_tol : float
-        Antipodal: a touch this much (m) before the fingertip pads reach the pair still
-        counts; earlier, the attempt is rejected (``family_not_met``).
-    table_stops_fingers : bool
-        While closing, a finger link stops at the table of the pose the attempt was drawn
-        for, as at the object (the physics' fingers stall there); off: only the object stops
-        them and a finger that would pass under the table makes the pose infeasible.
-    free_redraws : int
-        A line on which the open hand meets the table in every stable pose, or misses the
-        object, is drawn again (same family) up to this many times before it counts as an
-        attempt (0: never).
-    pair_margin : float
-        Antipodal: the hand pre-closes to between this and this + 20 mm (m) wider than the pair.
-    pair_approach_spread_deg : float
-        Antipodal approaches turn about the pair's axis up to this (deg) either side of the
-        most downward one.
-    sphere_offset : float
-        Sphere lines pass the centre of mass at up to this fraction of rho, sideways.
-    touch_tol : float
-        A link this close (m) to the object stops moving (approach and closing).
-    contact_tol : float
-        A link this close (m) to the object at the end is in contact.
-    max_penetration : float
-        Reject a candidate whose links penetrate the object deeper than this (m).
-    table_clearance : float
-        A pose is feasible when every hand vertex stays this far above the table (m).
-    merge_radius : float
-        Contacts of one link closer than this (m) are merged.
-    require_feasible : bool
-        Reject a candidate that is infeasible in every stable pose (the paper selected
-        only feasible candidates); such a candidate would give only excluded executions.
-    """
-
-    n_accepted: int = 100
-    max_attempts: int | None = None
-    surface_fraction: float = 0.5
-    n_rolls: int = 12
-    standoff: float = 0.05
-    backoff_min: float = 0.002
-    backoff_max: float = 0.02
-    families: dict | None = None
-    power_offset: float = 0.1
-    power_roll_sigma_deg: float = 10.0
-    pair_mu: float = 0.5
-    pair_depth_tol: float = 0.01
-    pair_approach_spread_deg: float = 60.0
-    pair_margin: float = 0.01
-    free_redraws: int = 8
-    table_stops_fingers: bool = True
-    sphere_offset: float = 0.3
-    touch_tol: float = TOUCH_TOL
-    contact_tol: float = 1e-3
-    max_penetration: float = 1e-3
-    table_clearance: float = 1e-3
-    merge_radius: float = 3e-3
-    require_feasible: bool = True
-
-    @classmethod
-    def from_config(cls, cfg: dict | None) -> "SamplerParams":
-        """From the config's ``candidates`` section (degrees / millimetres where it says so)."""
-        cfg = dict(cfg or {})
-        mm = {"standoff_mm": "standoff", "backoff_min_mm": "backoff_min", "backoff_max_mm": "backoff_max",
-              "pair_depth_tol_mm": "pair_depth_tol", "pair_margin_mm": "pair_margin", "touch_tol_mm": "touch_tol",
-              "contact_tol_mm": "contact_tol", "max_penetration_mm": "max_penetration",
-              "table_clearance_mm": "table_clearance", "merge_radius_mm": "merge_radius"}
-        kw = {}
-        for k, v in cfg.items():
-            if k in mm:
-                kw[mm[k]] = float(v) * 1e-3
-            elif k in cls.__dataclass_fields__:
-                kw[k] = v
-            else:
-                raise InputError(None, f"unknown key; expected one of {sorted(set(mm) | set(cls.__dataclass_fields__))}",
-                                 f"candidates.{k}")
-        return cls(**kw)
-
-
 # ----------------------------------------------------------------------------------
 # sampling
 
 
 # ----------------------------------------------------------------------------------
 # the planner
-
-
-def _pose(R: np.ndarray, x: np.ndarray) -> np.ndarray:
-    T = np.zeros(R.shape[:-2] + (4, 4))
-    T[..., :3, :3], T[..., :3, 3], T[..., 3, 3] = R, x, 1.0
-    return T
-
-
-def _inverse(T: np.ndarray) -> np.ndarray:
-    Rt = np.swapaxes(T[..., :3, :3], -1, -2)
-    return _pose(Rt, -np.einsum("...ij,...j->...i", Rt, T[..., :3, 3]))
 
 
 def merge_contacts(points: np.ndarray, normals: np.ndarray, links: list[str], radius: float):
@@ -226,7 +114,7 @@ class GraspResult:
     frames: dict
 
 
-class CandidateSampler:
+class CandidateSampler(ApproachMixin, FeasibilityMixin):
     """The planner for one hand x object; :func:`sample_candidates` drives it.
 
     Parameters
@@ -390,150 +278,6 @@ class CandidateSampler:
                     break
         return out
 
-    def _vertices(self, frames: dict, outer: bool = False) -> np.ndarray:
-        """Hand hull vertices (b, v, 3) in the palm frame; with ``outer`` the links'
-        enclosing vertices (:attr:`LinkGeometry.outer`), in :attr:`_vertex_order`."""
-        out = []
-        for ln in (self.links[k] for k in self._vertex_order) if outer else self.links:
-            F = frames[ln]
-            geo = self.geometry[ln]
-            V = geo.outer if outer else geo.vertices
-            # one (3b, 3) x (3, v) product instead of b small ones
-            out.append(np.swapaxes((F[:, :3, :3].reshape(-1, 3) @ V.T).reshape(len(F), 3, -1), 1, 2)
-                       + F[:, None, :3, 3])
-        return np.concatenate(out, axis=1)
-
-    def _lines(self, draw: "_Draw", R: np.ndarray, frames: dict):
-        """Where each attempt's approach starts and how far it may go.
-
-        The start is where every hand point is beyond the object's bounding sphere (no
-        collision possible) and at least a standoff back; the approach stops once the
-        hand has passed the object.
-
-        Returns
-        -------
-        x0 : (b, 3) the palm's start, object frame
-        s0 : (b,) its distance back from the line's point
-        travel : (b,) the longest approach
-        V : (b, v, 3) the open hand's hull vertices, palm frame (:meth:`_vertices`); at the
-            start, in the object frame, they are ``R V + x0``
-        """
-        V = self._vertices(frames)  # (b, v, 3) open hand, palm frame
-        z = V @ self.axis  # (b, v): extent along the approach
-        along = np.sum((draw.point - self.com) * draw.approach, axis=1)
-        s0 = along + self.rho + z.max(axis=1) + self.params.standoff + 0.01
-        x0 = draw.point - s0[:, None] * draw.approach
-        travel = s0 - along + self.rho - z.min(axis=1)
-        return x0, s0, travel, V
-
-    def _lowest(self, frames: dict, T: np.ndarray, normals: np.ndarray) -> np.ndarray:
-        """Lowest hand point along each of ``normals`` (p, 3), with the palm at ``T``
-        (k, 4, 4) in the object frame: (k, p). The supports of the links' hull vertices,
-        without placing every vertex."""
-        low = np.full((len(T), len(normals)), np.inf)
-        for ln in self.links:
-            M = T @ frames[ln]
-            W = np.swapaxes(M[:, :3, :3], 1, 2) @ normals.T  # (k, 3, p): each normal in the link frame
-            low = np.minimum(low, (self.geometry[ln].vertices @ W).min(axis=1) + M[:, :3, 3] @ normals.T)
-        return low
-
-    def _kdop_windows(self, V: np.ndarray, R: np.ndarray, x0: np.ndarray,
-                      approach: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Per attempt and link, the travel window outside which the link cannot touch the object.
-
-        Each link's enclosing vertices at the start (``R V + x0``; V (b, v, 3) palm frame,
-        ``_vertices(frames, outer=True)``) projected on the object's k-DOP axes give a
-        k-DOP containing the link;
-        :func:`graspqm.collision.kdop_sweep` tells where it can meet the object's along
-        the approach line. The rotated part of the projection is done in float32 (it is
-        half the memory traffic of this, the planner's widest array) and padded by 1 um,
-        far above float32's rounding at hand sizes, so the windows stay conservative.
-
-        Returns
-        -------
-        enter, leave : (b, links) float; enter = inf where the link never can.
-        """
-        C = self.collider
-        b, A = len(V), len(C.dop_axes)
-        W = (np.swapaxes(R, 1, 2) @ C.dop_axes.T).astype(np.float32)  # (b, 3, A): the axes in the palm frame
-        P = V.astype(np.float32) @ W  # (b, v, A)
-        lo = np.full((b, len(self.links), A), np.inf)
-        hi = np.full((b, len(self.links), A), -np.inf)
-        for cols, start, n, m in self._dop_groups:
-            block = P[:, start:start + n * m].reshape(b, n, m, A)
-            lo[:, cols], hi[:, cols] = block.min(axis=2), block.max(axis=2)
-        offset = (x0 @ C.dop_axes.T)[:, None]
-        rate = (approach @ C.dop_axes.T)[:, None, :]
-        enter, leave = kdop_sweep(lo + (offset - 1e-6), hi + (offset + 1e-6), rate, C.dop_lo, C.dop_hi)
-        never = (enter > leave) | (leave < 0)
-        return np.where(never, np.inf, enter), np.where(never, -np.inf, leave)
-
-    def _approach(self, R: np.ndarray, x0: np.ndarray, travel: np.ndarray, frames: dict, b: int,
-                  beyond: float = np.inf, window: tuple[np.ndarray, np.ndarray] | None = None):
-        """Move candidate ``b`` in from ``x0`` until a link touches: travel t (m), None when
-        it passes the object, inf once it is measured clear of the object beyond ``beyond``.
-
-        Conservative advancement along the line (a palm step of d cannot reach the
-        object), with a Newton-like guess from the nearest points' approach speed; a
-        guess that ends in collision is undone and replaced by the safe step. The
-        ``beyond`` test only reads the states the advancement visits anyway, so the touch
-        it finds is the same with or without it. ``window``: per link the travel
-        (enter, leave) outside which it cannot touch (:meth:`_kdop_windows`); the search
-        starts where the first enters, and a link is only measured inside its window.
-        """
-        tol = self.params.touch_tol
-        Rt = R.T
-        base = -Rt @ x0
-        n_l = len(self.links)
-        enter, leave = window if window is not None else (np.zeros(n_l), np.full(n_l, np.inf))
-        t, saved = max(float(enter.min()) - tol, 0.0), None
-        links = list(self.geometry.values())
-        unplaced = set(range(n_l))
-
-        def place(k):  # a link is placed in the hand when first asked (most never are)
-            if k in unplaced:
-                unplaced.discard(k)
-                links[k].set_transform(frames[self.links[k]][b])
-
-        # Each link's last measured distance (a lower bound) and where: moving the hand by
-        # dt changes it by at most |dt|, so it bounds the link later without a new query.
-        known, at = np.full(n_l, -np.inf), np.zeros(n_l)
-        measured = np.full(n_l, np.nan)
-        T = _pose(Rt, base)
-        for _ in range(100):
-            T[:3, 3] = base - t * self.axis
-            self.collider.set_pose(T.copy())
-            measured.fill(np.nan)
-            bounds = np.where(t > leave, np.inf, np.maximum(enter - t, known - np.abs(t - at)))
-            prox = self.collider.nearest(links, bounds, measured, place)
-            got = measured == measured  # the links queried this round (not NaN)
-            known[got], at[got] = measured[got], t
-            if prox.colliding:
-                if saved is None:
-                    return t  # cannot happen from a conservative state; caught as a reject
-                t, d = saved[0] + max(saved[1] - 0.5 * tol, 0.0), None
-                saved = None
-                continue
-            d = prox.distance
-            if d <= tol:
-                return t
-            step = d - 0.5 * tol
-            if math.isfinite(float(prox.link_point.sum())):
-                # the hand moves along +axis in the palm frame relative to the object
-                v = float((prox.point - prox.link_point) @ self.axis) / d
-                guess = (d - 0.5 * tol) / v if v > 1e-9 else np.inf
-                if min(guess, d + GUARD) > step:
-                    saved = (t, d)
-                    step = min(guess, d + GUARD)
-                else:
-                    saved = None
-            if t > beyond:
-                return np.inf  # measured clear of the object past ``beyond``: the touch lies farther
-            t += step
-            if t > travel:
-                return None
-        return None
-
     # -- one chunk -------------------------------------------------------------------
     def _prepare(self, draw: Draw) -> dict:
         """The cheap, vectorised part of an attempt: palm orientations, open joints, approach line,
@@ -628,7 +372,7 @@ class CandidateSampler:
             return [], outcome
         t_grasp = np.where(paired[idx], hit[idx], np.maximum(hit[idx] - draw.backoff[idx], 0.0))
         x_grasp = x0[idx] + t_grasp[:, None] * draw.approach[idx]
-        T_op = _pose(R[idx], x_grasp)  # palm -> object at the grasp
+        T_op = pose_matrix(R[idx], x_grasp)  # palm -> object at the grasp
         if p.require_feasible:
             # Cheap first: the open hand's sweep alone already hits the table in every pose,
             # whatever the closing does; skip closing those.
@@ -725,7 +469,7 @@ class CandidateSampler:
         """
         tol = self._reach_tol
         T_op = np.asarray(T_op, dtype=float).reshape(-1, 4, 4)
-        T_po = _inverse(T_op)
+        T_po = inverse_pose(T_op)
         order = self.strategy.link_order
         static = [ln for ln in self.contact_links if ln not in order]
         maybe = np.zeros((len(T_op), len(static)), dtype=bool)  # static links the cheap tests keep
@@ -758,16 +502,6 @@ class CandidateSampler:
         count[rows] -= (maybe & ~near)[rows].sum(axis=1)
         return count, reach
 
-    def tables(self, T_op: np.ndarray, pose: np.ndarray) -> np.ndarray | None:
-        """The table of stable pose index ``pose`` (k,) in each palm frame: (k, 4) ``(n, d)``, height
-        ``n . x + d`` above the table clearance; None without stable poses."""
-        if not self.poses:
-            return None
-        P = np.array([T[2] for T in self.poses])[np.asarray(pose, dtype=int)]  # (k, 4): up and offset, object frame
-        n = np.einsum("kji,kj->ki", T_op[:, :3, :3], P[:, :3])
-        d = np.einsum("kj,kj->k", T_op[:, :3, 3], P[:, :3]) + P[:, 3] - self.params.table_clearance
-        return np.column_stack([n, d])
-
     def grasp(self, T_op: np.ndarray, q_open: np.ndarray, reach: np.ndarray | None = None,
               pose: np.ndarray | None = None) -> "GraspResult":
         """Close the hand at given palm poses and read the contacts (no approach, no sampling).
@@ -791,7 +525,7 @@ class CandidateSampler:
         p = self.params
         T_op = np.asarray(T_op, dtype=float).reshape(-1, 4, 4)
         k = len(T_op)
-        T_po = _inverse(T_op)
+        T_po = inverse_pose(T_op)
         tables = None if pose is None else self.tables(T_op, pose)
         closed = self.strategy.close(q_open, T_po, self.collider, reach, tables)
         frames_f = fk(self.hand, closed.q)
@@ -832,104 +566,6 @@ class CandidateSampler:
             else:
                 contacts.append((np.zeros((0, 3)), np.zeros((0, 3)), []))
         return GraspResult(closed.q, contacts, deep | inside, frames_f)
-
-    def _feasible_cap(self, V: np.ndarray, R: np.ndarray, x0: np.ndarray, draw: "_Draw", s0: np.ndarray,
-                      first: np.ndarray) -> np.ndarray:
-        """Per attempt, the largest approach travel (m) at whose first touch the open hand
-        could clear the table in some stable pose; -inf where no travel can.
-
-        The grasp lies at t_g = max(hit - backoff, 0) on the line. In each pose a hand
-        vertex's height is linear in t, so the open hand clears the table, at the grasp
-        and at the pre-grasp a standoff back, for t_g in one interval [lo_s, hi_s]. The
-        first touch comes no earlier than ``first`` (the k-DOP bound) and no later than the
-        moment the palm's front point (where the approach axis leaves the palm) reaches
-        the surface: at the sampled point of a surface line (hit <= s0 - z_front), where a
-        ray cast finds the first crossing on a sphere line. A pose whose interval misses
-        the grasp's possible range is out; the cap is the largest hi_s + backoff over the
-        poses left (a first touch farther on leaves every one out).
-        """
-        nb = len(V)
-        if not self.poses:
-            return np.full(nb, -np.inf)
-        c, standoff = self.params.table_clearance, self.params.standoff
-        a = draw.approach
-        up = np.array([T[2, :3] for T in self.poses])  # (poses, 3) table normals, object frame
-        # each hand vertex's height at t = 0 (R V + x0 on the normal), lowest over the hand
-        low = (V @ (np.swapaxes(R, 1, 2) @ up.T)).min(axis=1) + x0 @ up.T  # (b, poses)
-        lo, hi = [], []
-        for i, T in enumerate(self.poses):
-            n, d = T[2, :3], T[2, 3]
-            worst = low[:, i] + d - c  # lowest clearance at t = 0
-            rate = a @ n  # the hand rises (> 0) or sinks (< 0) as it moves in
-            with np.errstate(divide="ignore", invalid="ignore"):
-                lo.append(np.where(rate > 0, -worst / rate + standoff,
-                                   np.where((rate < 0) | (worst >= 0), -np.inf, np.inf)))
-                hi.append(np.where(rate < 0, worst / -rate, np.where((rate > 0) | (worst >= 0), np.inf, -np.inf)))
-        lo, hi = np.array(lo), np.array(hi)  # (poses, b)
-        earliest = np.maximum(first - draw.backoff, 0.0)
-
-        def cap_and_alive(cross):
-            tg_max = np.maximum(cross - self._z_front - draw.backoff, 0.0)
-            tg_min = np.minimum(earliest, tg_max)
-            alive = np.maximum(lo, tg_min) <= np.minimum(hi, tg_max)
-            return np.where(alive, hi + draw.backoff, -np.inf).max(axis=0), alive, tg_min
-
-        cross = np.where(draw.source == "surface", s0, np.inf)
-        cap, alive, tg_min = cap_and_alive(cross)
-        # A ray can only rule out a sphere line that some pose keeps alive now, and none
-        # at its earliest grasp (no later bound can rule such a pose out).
-        need = np.flatnonzero((draw.source == "sphere") & (cap >= 0) & ~(alive & (lo <= tg_min)).any(axis=0))
-        if need.size and np.isfinite(self._z_front):
-            cross[need] = self.collider.first_hits(draw.point[need] - s0[need, None] * a[need], a[need],
-                                                   float(2.0 * (s0.max() + self.rho)))
-            cap = cap_and_alive(cross)[0]
-        return cap
-
-    def _palm_front(self) -> float:
-        """Where the approach axis leaves the palm link, along the axis (m; palm frame).
-
-        A point of the palm's surface: once it reaches the object, the hand touches. From
-        one ray cast; -inf (no bound) when the axis misses the palm.
-        """
-        geo = self.geometry.get(self.hand.palm_link)
-        if geo is None:
-            return -np.inf
-        F = fk(self.hand, self.q_open(np.zeros((1, len(self.pre_dofs)))))[self.hand.palm_link][0]
-        mesh = geo.mesh.copy().apply_transform(F)
-        origin = self.axis * (np.abs(mesh.bounds).max() * 4 + 1.0)
-        loc, _, _ = mesh.ray.intersects_location(origin[None], -self.axis[None], multiple_hits=False)
-        return float(loc[0] @ self.axis) if len(loc) else -np.inf
-
-    def feasibility(self, T_op: np.ndarray, frames_open: dict, frames_final: dict) -> np.ndarray:
-        """Whether the hand clears the table in each stable pose.
-
-        Checked at the pre-grasp (open), along the approach, and at the grasp pose open
-        and closed, with the object resting in the pose.
-
-        Parameters
-        ----------
-        T_op : (k, 4, 4) float
-            Palm -> object at the grasp.
-        frames_open, frames_final : dict of str to (k, 4, 4) float
-            Link frames (palm frame) before and after closing.
-
-        Returns
-        -------
-        (k, n_poses) bool
-        """
-        k = len(T_op)
-        if not self.poses:
-            return np.zeros((k, 0), dtype=bool)
-        pre = T_op.copy()
-        pre[:, :3, 3] -= self.params.standoff * (T_op[:, :3, :3] @ self.axis)
-        fo = frames_open
-        # The approach is a straight translation, so a vertex's height is linear along it
-        # and lowest at one of its ends: the pre-grasp or the grasp pose. A pose's height
-        # is the object frame's coordinate along its row 2 (table normal) plus offset.
-        up = np.array([T[2, :3] for T in self.poses])
-        low = np.minimum(np.minimum(self._lowest(fo, pre, up), self._lowest(fo, T_op, up)),
-                         self._lowest(frames_final, T_op, up))
-        return low + np.array([T[2, 3] for T in self.poses]) >= self.params.table_clearance
 
 
 def sample_candidates(hand, obj, n_accepted: int = 100, seed: int = 0, params: SamplerParams | None = None,

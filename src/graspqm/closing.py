@@ -34,7 +34,8 @@ import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
 from .closing_rule import ClosingRule, ancestor_joints, make_rule
-from .collision import LinkGeometry, ObjectCollider, _bvh
+from .collision import ObjectCollider
+from .geometry import LinkGeometry, bvh
 from .kinematics import fk
 
 #: Links within this distance (m) of the object count as touching and stop closing.
@@ -146,7 +147,7 @@ class ClosingStrategy:
     ----------
     hand : graspqm.hands.HandModel
     geometry : dict of str to LinkGeometry
-        Collision geometry of the hand's links (:func:`graspqm.collision.hand_geometry`).
+        Collision geometry of the hand's links (:func:`graspqm.geometry.hand_geometry`).
     tol : float
         Distance (m) at which a link counts as touching.
     max_iter : int
@@ -218,10 +219,10 @@ class ClosingStrategy:
                     nv = len(geo.mesh.vertices)
                     verts = (np.einsum("nij,vj->nvi", F[:, :3, :3], geo.mesh.vertices) + F[:, None, :3, 3])
                     faces = (np.asarray(geo.mesh.faces)[None] + nv * np.arange(len(F))[:, None, None])
-                    obj = fcl.CollisionObject(_bvh(verts.reshape(-1, 3), faces.reshape(-1, 3)), fcl.Transform())
+                    obj = fcl.CollisionObject(bvh(verts.reshape(-1, 3), faces.reshape(-1, 3)), fcl.Transform())
                     out[ln] = Sweep([obj], np.zeros((0, 4)), margin + float(ch.lever[k] @ h))
                     continue
-                obj = fcl.CollisionObject(_bvh(pts, hull.simplices), fcl.Transform())
+                obj = fcl.CollisionObject(bvh(pts, hull.simplices), fcl.Transform())
                 vi = np.unique(hull.simplices)
                 faces = np.column_stack((np.full(len(hull.simplices), 3), np.searchsorted(vi, hull.simplices)))
                 convex = fcl.CollisionObject(fcl.Convex(pts[vi], len(faces), faces.ravel()), fcl.Transform())

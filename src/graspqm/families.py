@@ -132,7 +132,7 @@ class DrawContext:
     com: np.ndarray
     rho: float
     ups: np.ndarray  # (poses, 3): each stable pose's table normal in the object frame
-    params: object  # graspqm.candidates.SamplerParams
+    params: object  # graspqm.sampler_params.SamplerParams
     pre_combos: np.ndarray  # (k, n_pre), aperture last
     hand_axis: np.ndarray  # (3,) approach axis, palm frame
     opposition: Opposition  # of each row of pre_combos

@@ -231,6 +231,17 @@ def to_markdown(df: pd.DataFrame) -> str:
     return "\n".join([line(cells[0]), sep, *map(line, cells[1:])]) + "\n"
 
 
+def markdown_table(df: pd.DataFrame) -> str:
+    """A GitHub-flavoured markdown table of ``df`` as it is (numbers right-aligned, cells unpadded)."""
+    cols = [str(c) for c in df.columns]
+    num = [pd.api.types.is_numeric_dtype(df[c]) for c in df.columns]
+    lines = ["| " + " | ".join(cols) + " |",
+             "|" + "|".join("---:" if n else "---" for n in num) + "|"]
+    for row in df.itertuples(index=False):
+        lines.append("| " + " | ".join(str(v) for v in row) + " |")
+    return "\n".join(lines)
+
+
 def _md_escape(v) -> str:
     return ("" if v is None or (isinstance(v, float) and np.isnan(v)) else str(v)).replace("|", "\\|")
 

@@ -16,14 +16,15 @@ import pytest
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from graspqm.candidates import REASONS, CandidateSampler, SamplerParams, fibonacci_sphere, palm_rotations, \
-    _inverse, sample_candidates
+from graspqm.candidates import REASONS, CandidateSampler, fibonacci_sphere, palm_rotations, sample_candidates
 from graspqm.convex import convex_parts_text
 from graspqm.hands import load_hand
 from graspqm.io import write_json, write_text
 from graspqm.kinematics import fk
 from graspqm.objects import ObjectModel, load_mesh, obj_text, prepare_object
+from graspqm.sampler_params import SamplerParams
 from graspqm.stages.candidates import run_sample_candidates
+from graspqm.transforms import inverse_pose
 
 ROOT = Path(__file__).resolve().parents[2]
 HANDS = ROOT / "config" / "hands"
@@ -160,7 +161,7 @@ def test_no_two_fingers_of_an_accepted_candidate_overlap(runs):
     different fingers, open and closed, for every accepted candidate."""
     import fcl
 
-    from graspqm.collision import hand_geometry
+    from graspqm.geometry import hand_geometry
 
     req = fcl.CollisionRequest(num_max_contacts=16, enable_contact=True)
     checked = 0
@@ -253,7 +254,7 @@ def test_the_checks_before_approach_and_closing_change_no_candidate(hands, obj_n
     fast, fast_summary = sample_candidates(hands[hand_name], obj, 12, seed=5, max_attempts=600, free_redraws=0)
     monkeypatch.setattr(CandidateSampler, "_feasible_cap", lambda self, R, *a: np.full(len(R), np.inf))
     monkeypatch.setattr(CandidateSampler, "reachable_contacts", lambda self, T_op, q_open, *a: (
-        np.full(len(T_op), 99), self.strategy.reachable(q_open, _inverse(T_op), self.collider, self._reach_tol)))
+        np.full(len(T_op), 99), self.strategy.reachable(q_open, inverse_pose(T_op), self.collider, self._reach_tol)))
     slow, slow_summary = sample_candidates(hands[hand_name], obj, 12, seed=5, max_attempts=600, free_redraws=0)
     assert len(fast) > 0
     pd.testing.assert_frame_equal(fast, slow)

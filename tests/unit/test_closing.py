@@ -9,14 +9,16 @@ import numpy as np
 import pytest
 import trimesh
 
-from graspqm.candidates import CandidateSampler, SamplerParams, _inverse
+from graspqm.candidates import CandidateSampler
 from graspqm.closing import make_strategy
 from graspqm.closing_rule import Breakaway, ParallelJaw, TactileStop
-from graspqm.collision import hand_geometry
 from graspqm.errors import InputError
+from graspqm.geometry import hand_geometry
 from graspqm.hands import load_hand
 from graspqm.kinematics import fk
 from graspqm.objects import ObjectModel, prepare_object
+from graspqm.sampler_params import SamplerParams
+from graspqm.transforms import inverse_pose
 
 HANDS = Path(__file__).resolve().parents[2] / "config" / "hands"
 
@@ -49,7 +51,7 @@ def sdh():
 def _close(hand, mesh, T_op, pre):
     s = CandidateSampler(hand, _object(mesh, "thing"), SamplerParams())
     q0 = s.q_open(np.atleast_2d(pre))
-    res = s.strategy.close(q0, _inverse(T_op[None]), s.collider)
+    res = s.strategy.close(q0, inverse_pose(T_op[None]), s.collider)
     return s, q0, res
 
 
@@ -98,7 +100,7 @@ def test_parallel_jaw_pads_each_stop_at_the_object(tmp_path):
     T_op = _pose(np.eye(3), [0.005, 0.0, -0.05])  # off-centre: the pads stop at different openings
     s, q0, res = _close(pj, box, T_op, np.zeros(0))
     fr = fk(pj, res.q)
-    s.collider.set_pose(_inverse(T_op))
+    s.collider.set_pose(inverse_pose(T_op))
     for ln in ("pj_finger_right", "pj_finger_left"):
         s.geometry[ln].set_transform(fr[ln][0])
         prox = s.collider.distance(s.geometry[ln])
@@ -135,7 +137,7 @@ def test_links_that_touch_while_closing_are_always_reachable(hand_name):
     T_op = np.stack([_pose(R[k], -(0.06 + 0.08 * rng.random()) * (R[k] @ hand.approach_axis)) for k in range(n)])
     pre = np.column_stack([g[rng.integers(len(g), size=n)] for g in s.pre_grids])
     q0 = s.q_open(pre)
-    T_po = _inverse(T_op)
+    T_po = inverse_pose(T_op)
     reach = s.strategy.reachable(q0, T_po, s.collider, 1e-3)
     res = s.strategy.close(q0, T_po, s.collider)
     assert res.touched.any(), "no placement touched: the test would prove nothing"
@@ -152,7 +154,7 @@ def test_parallel_jaw_sweep_reaches_a_box_between_the_pads_and_not_one_beyond_th
     axis = np.asarray(jaw.approach_axis)
     between = _pose(np.eye(3), -0.045 * axis)  # palm 4.5 cm back: the box between the pads
     beyond = _pose(np.eye(3), -0.30 * axis)  # 30 cm back: nothing can reach it
-    reach = s.strategy.reachable(np.repeat(q0, 2, axis=0), _inverse(np.stack([between, beyond])), s.collider, 1e-3)
+    reach = s.strategy.reachable(np.repeat(q0, 2, axis=0), inverse_pose(np.stack([between, beyond])), s.collider, 1e-3)
     assert reach[0].sum() == 2
     assert not reach[1].any()
 

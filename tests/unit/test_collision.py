@@ -6,7 +6,8 @@ import fcl
 import numpy as np
 import trimesh
 
-from graspqm.collision import LinkGeometry, ObjectCollider, fcl_shapes, kdop_sweep
+from graspqm.collision import ObjectCollider, kdop_sweep
+from graspqm.geometry import LinkGeometry, fcl_shapes
 
 
 def _at(x, y, z):

@@ -15,7 +15,8 @@ import yaml
 
 from graspqm import hand_builders
 from graspqm.errors import InputError
-from graspqm.hands import hand_summary, load_hand
+from graspqm.hand_summary import hand_summary
+from graspqm.hands import load_hand
 from graspqm.kinematics import fk
 from graspqm.stages.hands import run_check_hand
 

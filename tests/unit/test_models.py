@@ -13,14 +13,12 @@ from graspqm.models import (
     LABEL_SCHEMES,
     ExperimentSpec,
     group_specs,
-    grouped_folds,
-    grouped_split,
-    random_split,
     results_frame,
     run_experiment,
     select_labels,
     study_specs,
 )
+from graspqm.splits import grouped_folds, grouped_split, random_split
 
 SMALL = {"knn": {"n_neighbors": [5, 25]}, "tree": {"max_depth": [3, 6]}, "logistic": {"C": [1.0]},
          "svm": {"C": [1.0]}}

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from graspqm import convex, objects
+from graspqm import convex, stable_poses
 from graspqm.errors import InputError
 from graspqm.objects import ObjectFiles, ObjectProperties, load_mesh, load_object, prepare_object
 from graspqm.stages.objects import run_prepare_object
@@ -486,7 +486,7 @@ def test_stable_poses_of_a_327680_face_sphere_finish_in_seconds_and_rest_on_the_
     sphere = trimesh.creation.icosphere(subdivisions=7, radius=0.05)
     assert len(sphere.faces) >= 200_000
     t0 = time.perf_counter()
-    poses, coverage = objects.stable_poses(sphere, np.zeros(3), floor=0.0, max_poses=6)
+    poses, coverage = stable_poses.stable_poses(sphere, np.zeros(3), floor=0.0, max_poses=6)
     seconds = time.perf_counter() - t0
     assert seconds < 30.0  # trimesh on the full hull: not done after 18 minutes
     assert 1 <= len(poses) <= 6 and 0.0 < coverage <= 1.0 + 1e-9
@@ -498,10 +498,10 @@ def test_stable_poses_of_a_327680_face_sphere_finish_in_seconds_and_rest_on_the_
 
 def test_a_small_hull_is_used_as_is_and_a_large_one_is_simplified():
     box = trimesh.creation.box((0.1, 0.06, 0.04))
-    assert objects.bounded_hull(box) is None
+    assert stable_poses.bounded_hull(box) is None
     sphere = trimesh.creation.icosphere(subdivisions=5, radius=0.05)  # hull of 20,480 faces
-    simple = objects.bounded_hull(sphere)
-    assert simple is not None and len(simple.faces) <= objects.POSE_HULL_TARGET_FACES
+    simple = stable_poses.bounded_hull(sphere)
+    assert simple is not None and len(simple.faces) <= stable_poses.POSE_HULL_TARGET_FACES
     assert simple.is_convex
     # inside the true hull, and close to it
     assert np.linalg.norm(simple.vertices, axis=1).max() <= 0.05 + 1e-12

@@ -10,6 +10,7 @@ import pytest
 from PIL import Image
 
 from graspqm import report as rp
+from graspqm import summary as rs
 from graspqm.errors import InputError
 from graspqm.stages import report as stage
 
@@ -291,7 +292,7 @@ def candidate_summaries() -> pd.DataFrame:
 
 def test_run_summary_counts_match_the_inputs_exactly(tables):
     ex, ds = tables
-    s = rp.run_summary(candidate_summaries(), ex, {"barrett": ds[ds["hand"] == "barrett"], "both": ds})
+    s = rs.run_summary(candidate_summaries(), ex, {"barrett": ds[ds["hand"] == "barrett"], "both": ds})
     # candidates: 6 accepted + (10 + i + j) + 3 rejected per pair
     assert s.count("candidates", "sdh/lemon", "sampled") == 6 + 12 + 3
     assert s.count("candidates", "sdh/lemon", "rejected: no_contact") == 12
@@ -321,15 +322,15 @@ def test_run_summary_uses_a_given_sampled_count():
     cs = pd.DataFrame([dict(hand="h", object="o", reason="sampled", count=100),
                        dict(hand="h", object="o", reason="accepted", count=40),
                        dict(hand="h", object="o", reason="no_contact", count=60)])
-    s = rp.run_summary(cs, None, None)
+    s = rs.run_summary(cs, None, None)
     assert s.count("candidates", "h/o", "sampled") == 100
     assert s.count("candidates", "h/o", "rejected") == 60
 
 
 def test_run_summary_markdown_and_csv_round_trip(tables, tmp_path):
     ex, ds = tables
-    s = rp.run_summary(candidate_summaries(), ex, {"both": ds})
-    rp.write_run_summary(s, tmp_path / "s.csv", tmp_path / "s.md")
+    s = rs.run_summary(candidate_summaries(), ex, {"both": ds})
+    rs.write_run_summary(s, tmp_path / "s.csv", tmp_path / "s.md")
     back = pd.read_csv(tmp_path / "s.csv")
     pd.testing.assert_frame_equal(back, s.table.reset_index(drop=True), check_dtype=False)
     md = (tmp_path / "s.md").read_text()
@@ -341,7 +342,7 @@ def test_run_summary_rejects_an_unknown_outcome(tables):
     ex, _ = tables
     bad = ex.assign(outcome=ex["outcome"].replace("excluded", "crashed"))
     with pytest.raises(InputError, match="crashed"):
-        rp.run_summary(None, bad, None)
+        rs.run_summary(None, bad, None)
 
 
 def test_the_report_and_the_renders_share_one_palette():

@@ -6,7 +6,8 @@ import logging
 import os
 
 from ..errors import InputError
-from ..hands import hand_summary, inertia_warnings, joint_caps, load_hand, pybullet_joint_indices
+from ..hand_summary import hand_summary, inertia_warnings, pybullet_joint_indices
+from ..hands import joint_caps, load_hand
 from ..io import write_json
 
 

@@ -18,7 +18,9 @@ from ..objects import ObjectFiles, load_object
 from ..realised import family_table, metric_success_auc, plan_vs_execution, preshape_labels
 from ..report import (plot_confusion_matrices, plot_correlation, plot_failure_modes, plot_label_counts,
                       plot_metric_auc, plot_metric_distributions, plot_paper_comparison, plot_success_rates,
-                      markdown_table, read_confusion, require, run_summary, write_run_summary)
+                      read_confusion, require)
+from ..summary import run_summary, write_run_summary
+from ..tables import markdown_table
 
 log = logging.getLogger(__name__)
 
