@@ -31,7 +31,8 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
 from graspqm.hands import joint_caps, load_hand  # noqa: E402
-from graspqm.objects import load_object, run_prepare_object  # noqa: E402
+from graspqm.objects import load_object  # noqa: E402
+from graspqm.stages.objects import run_prepare_object  # noqa: E402
 from graspqm.simulation import Protocol, Trial, World, execute  # noqa: E402
 
 G, MU, GRIP_SCALE = 9.81, 0.5, 0.1

@@ -34,7 +34,8 @@ sys.path.insert(0, str(REPO / "src"))
 
 from graspqm.candidates import sample_candidates  # noqa: E402
 from graspqm.hands import load_hand  # noqa: E402
-from graspqm.objects import load_object, run_prepare_object  # noqa: E402
+from graspqm.objects import load_object  # noqa: E402
+from graspqm.stages.objects import run_prepare_object  # noqa: E402
 from graspqm.simulation import Protocol, run_shard  # noqa: E402
 
 #: hand x object pairs of the study (and the parallel jaw of the tiny config)

@@ -1,7 +1,7 @@
 """Convex decomposition of an object's mesh for the physics engine, and its cache.
 
 pybullet moves only convex shapes (docs/simulation.md), so the objects stage
-(:func:`graspqm.objects.run_prepare_object`) decomposes each mesh with coacd into
+(:func:`graspqm.stages.objects.run_prepare_object`) decomposes each mesh with coacd into
 convex parts, within a Hausdorff bound of the mesh (:func:`convex_hausdorff`),
 caching each decomposition by the mesh and the parameters (:func:`convex_cache_key`).
 The parts are written as one OBJ file, one ``o`` block per part

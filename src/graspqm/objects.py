@@ -590,13 +590,3 @@ def load_object(source: str | os.PathLike | ObjectFiles) -> ObjectModel:
                          f"{props_path.name} says {props.n_vertices} and {props.n_faces}: truncated or from "
                          f"another run; {REMAKE_HINT}")
     return ObjectModel(mesh=mesh, properties=props, convex_path=convex_path)
-
-
-def __getattr__(name: str):
-    # benchmarks/bench_simulation.py (outside this change) still imports run_prepare_object from here; it is
-    # imported on first use because graspqm.stages.objects imports this module (a cycle at import time otherwise)
-    if name == "run_prepare_object":
-        from .stages.objects import run_prepare_object
-
-        return run_prepare_object
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
