@@ -485,10 +485,10 @@ def test_stable_poses_of_a_327680_face_sphere_finish_in_seconds_and_rest_on_the_
 
     sphere = trimesh.creation.icosphere(subdivisions=7, radius=0.05)
     assert len(sphere.faces) >= 200_000
-    t0 = time.perf_counter()
+    t0 = time.process_time()  # CPU time: a loaded machine does not make it fail
     poses, coverage = stable_poses.stable_poses(sphere, np.zeros(3), floor=0.0, max_poses=6)
-    seconds = time.perf_counter() - t0
-    assert seconds < 30.0  # trimesh on the full hull: not done after 18 minutes
+    seconds = time.process_time() - t0
+    assert seconds < 30.0  # trimesh on the full hull: not done after 18 CPU minutes
     assert 1 <= len(poses) <= 6 and 0.0 < coverage <= 1.0 + 1e-9
     for pose in poses:
         rested = trimesh.transform_points(sphere.vertices, pose.transform)
