@@ -86,6 +86,28 @@ def tracking_uri(results_dir: str | os.PathLike) -> str:
     return f"sqlite:///{Path(results_dir).resolve() / 'mlflow.db'}"
 
 
+def _create_sqlite_store(db: Path) -> None:
+    """Create a new SQLite store's schema in a scratch file and rename it into place.
+
+    MLflow builds the schema table by table on the first connection; a job killed
+    meanwhile (Ctrl-C, a cluster's time limit) left a half-made database whose next
+    open fails with "table ... already exists". Renamed only when complete, the store
+    is either absent or whole.
+    """
+    from mlflow.tracking import MlflowClient
+
+    db.parent.mkdir(parents=True, exist_ok=True)
+    if db.exists():
+        return
+    scratch = db.with_name(f".{db.name}.{os.getpid()}.{time.time_ns()}.tmp")  # new name: MLflow caches stores per URI
+    scratch.unlink(missing_ok=True)
+    try:
+        MlflowClient(tracking_uri=f"sqlite:///{scratch}").search_experiments(max_results=1)  # builds the schema
+        os.replace(scratch, db)
+    finally:
+        scratch.unlink(missing_ok=True)
+
+
 def init_store(uri: str, experiment: str, artifact_root: str | os.PathLike | None = None) -> str:
     """Create the tracking store and the experiment if they do not exist; return the experiment id.
 
@@ -106,7 +128,7 @@ def init_store(uri: str, experiment: str, artifact_root: str | os.PathLike | Non
     from mlflow.tracking import MlflowClient
 
     if uri.startswith("sqlite:///"):
-        Path(uri.removeprefix("sqlite:///")).parent.mkdir(parents=True, exist_ok=True)
+        _create_sqlite_store(Path(uri.removeprefix("sqlite:///")))
     client = MlflowClient(tracking_uri=uri)
     exp = client.get_experiment_by_name(experiment)
     if exp is not None:

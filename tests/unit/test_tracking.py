@@ -202,3 +202,23 @@ def test_a_rerun_supersedes_the_runs_it_replaces(store, tmp_path, synthetic_data
     children = client.search_runs([exp_id], filter_string=f"tags.`mlflow.parentRunId` = '{old_tree}'")
     assert len(children) == 1 and all(c.data.tags["graspqm.superseded"] == "true" for c in children)
     assert len(client.search_runs([exp_id], max_results=100)) == 2 + 2 + 2  # nothing deleted
+
+
+def test_a_store_interrupted_while_it_is_created_leaves_nothing_half_made(tmp_path, monkeypatch):
+    from mlflow.tracking import MlflowClient
+
+    db = tmp_path / "mlflow" / "mlflow.db"
+    uri = f"sqlite:///{db}"
+    real = MlflowClient.search_experiments
+
+    def killed(self, *a, **k):
+        real(self, *a, **k)  # the schema is being written ...
+        raise KeyboardInterrupt  # ... and the job is killed before it is renamed into place
+
+    monkeypatch.setattr(MlflowClient, "search_experiments", killed)
+    with pytest.raises(KeyboardInterrupt):
+        init_store(uri, "interrupted")
+    assert not db.exists() and list(db.parent.iterdir()) == []  # neither the store nor its scratch file
+    monkeypatch.setattr(MlflowClient, "search_experiments", real)
+    exp_id = init_store(uri, "interrupted")  # the rerun creates it whole
+    assert MlflowClient(tracking_uri=uri).get_experiment(exp_id).name == "interrupted"
