@@ -50,7 +50,8 @@ from graspqm.candidates import SamplerParams  # noqa: E402
 from graspqm.configcheck import config_path  # noqa: E402
 from graspqm.hands import load_hand  # noqa: E402
 from graspqm.labels import cluster_votes, label_clusters  # noqa: E402
-from graspqm.objects import load_object, run_prepare_object  # noqa: E402
+from graspqm.objects import load_object  # noqa: E402
+from graspqm.stages.objects import run_prepare_object  # noqa: E402
 from graspqm.simulation import Protocol, World  # noqa: E402
 from graspqm.simulation.shard import run_shard  # noqa: E402
 

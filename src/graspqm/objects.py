@@ -19,20 +19,18 @@ import json
 import logging
 import math
 import os
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
 import numpy as np
 import trimesh
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import connected_components
 from scipy.spatial.transform import Rotation
 
-from .convex import convex_decomposition, convex_parts_text, read_convex_parts
+from .convex import read_convex_parts
 from .errors import InputError
-from .io import REMAKE_HINT, read_json, write_json, write_text
+from .io import REMAKE_HINT, read_json
+from .stable_poses import StablePose, stable_poses
 
 LOG = logging.getLogger("graspqm.objects")
 
@@ -238,37 +236,6 @@ class Variant:
 
 
 @dataclass
-class StablePose:
-    """A resting pose on a table (plane z = 0).
-
-    Attributes
-    ----------
-    id : int
-        0 for the most probable pose, then in decreasing probability.
-    transform : (4, 4) float
-        Object frame -> table frame: the object rests on z = 0 with its centre of
-        mass above the table origin (x = y = 0).
-    probability : float
-        Probability renormalised over the poses kept.
-    raw_probability : float
-        Probability of landing in this pose when dropped in a random orientation
-        (trimesh's quasi-static estimate), summed over merged facets.
-    n_facets : int
-        Hull facets merged into this pose (facets whose normals are within the merge
-        angle of each other: the sides of a faceted cylinder are one pose).
-    upright : bool
-        The pose the mesh is modelled in: resting on its base, object z up.
-    """
-
-    id: int
-    transform: np.ndarray
-    probability: float
-    raw_probability: float
-    n_facets: int = 1
-    upright: bool = False
-
-
-@dataclass
 class ObjectProperties:
     """Everything later stages need to know about an object (object frame, SI units).
 
@@ -428,132 +395,8 @@ def make_variant(
     )
 
 
-#: Hull faces above which stable poses are computed on a simplified hull, and the
-#: simplified hull's size. trimesh's toppling graph costs 0.1-0.5 s for the bundled
-#: objects' hulls (<= 1,700 faces) but grows faster than the face count: 9 s for a
-#: 5,120-face sphere, 18 minutes were not enough for a 327,680-face one.
-MAX_POSE_HULL_FACES = 2000
-POSE_HULL_TARGET_FACES = 600
-
-
-def bounded_hull(mesh: trimesh.Trimesh, max_faces: int = MAX_POSE_HULL_FACES,
-                 target_faces: int = POSE_HULL_TARGET_FACES) -> trimesh.Trimesh | None:
-    """A small convex hull approximating ``mesh``'s, or None when its own has at most ``max_faces`` faces.
-
-    The mesh's vertices are clustered on a grid (one per cell: the one farthest from
-    their centroid), the grid coarsened until the hull of the kept vertices has at most
-    ``target_faces`` faces. It lies inside the true hull, within about one cell of it.
-    The exact hull is only computed for meshes of at most :data:`_EXACT_HULL_VERTICES`
-    vertices (qhull on 160,000 points of a sphere takes seconds).
-    """
-    from scipy.spatial import ConvexHull
-
-    v = np.asarray(mesh.vertices, dtype=float)
-    if len(v) <= _EXACT_HULL_VERTICES and len(ConvexHull(v).simplices) <= max_faces:
-        return None
-    far = np.linalg.norm(v - v.mean(axis=0), axis=1)
-    v_sorted = v[np.argsort(-far, kind="stable")]
-    cell = float(np.ptp(v, axis=0).max()) / 32.0
-    while True:
-        keys = np.floor((v_sorted - v_sorted.min(axis=0)) / cell).astype(np.int64)
-        _, first = np.unique(keys, axis=0, return_index=True)
-        simple = trimesh.convex.convex_hull(v_sorted[np.sort(first)])
-        if len(simple.faces) <= target_faces:
-            return simple
-        cell *= 1.25
-
-
-_EXACT_HULL_VERTICES = 20000
-
-
-def _resting_transforms(mesh: trimesh.Trimesh, com: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """trimesh's stable poses of ``mesh`` (on a bounded hull when its own is large), resting on z = 0."""
-    simple = bounded_hull(mesh)
-    if simple is None:  # trimesh works on the hull itself
-        return trimesh.poses.compute_stable_poses(mesh, center_mass=com, sigma=0.0, n_samples=1, seed=0)
-    LOG.warning("stable poses: the mesh's convex hull is large (%d vertices); computed on a simplified hull "
-                "of %d faces", len(mesh.vertices), len(simple.faces))
-    transforms, probs = trimesh.poses.compute_stable_poses(simple, center_mass=com, sigma=0.0, n_samples=1, seed=0)
-    transforms = np.asarray(transforms, dtype=float).reshape(-1, 4, 4).copy()
-    v = np.asarray(mesh.vertices, dtype=float)
-    for tf in transforms:  # rest the true mesh on the table (the simplified hull lies inside it)
-        tf[2, 3] = -float(np.min(v @ tf[2, :3]))
-    return transforms, np.asarray(probs, dtype=float)
-
-
-def stable_poses(
-    mesh: trimesh.Trimesh,
-    com: np.ndarray,
-    floor: float = 0.05,
-    max_poses: int = 6,
-    merge_deg: float = 15.0,
-    keep_upright: bool = True,
-) -> tuple[list[StablePose], float]:
-    """Resting poses on a table and their probabilities (trimesh.poses).
-
-    Stable poses depend on the convex hull only, which trimesh works on; a hull of
-    more than :data:`MAX_POSE_HULL_FACES` faces (a finely tessellated convex object:
-    the cost grows faster than the face count) is replaced by the hull of a
-    vertex-clustered copy of it, so any face count finishes in seconds
-    (:func:`bounded_hull`).
-
-    Facets whose resting normals are within ``merge_deg`` of a neighbour's are one
-    pose (chained), so the facets of a tessellated curved side count together; the
-    pose keeps the transform of its most probable facet. Poses with a raw probability
-    below ``floor`` are dropped, the rest capped at ``max_poses``; the most probable
-    pose is always kept, and so (``keep_upright``) is the pose the mesh is modelled
-    in (resting on its base, z up) when it is stable at all: a bottle is less likely
-    to land upright than on its side, but upright is how it stands on the table in
-    the paper. Probabilities are renormalised over the kept poses.
-
-    Parameters
-    ----------
-    mesh : trimesh.Trimesh
-    com : (3,) float
-        Centre of mass in the object frame.
-
-    Returns
-    -------
-    poses : list of StablePose
-    coverage : float
-        Sum of the raw probabilities kept.
-    """
-    transforms, probs = _resting_transforms(mesh, com)
-    transforms = np.asarray(transforms, dtype=float).reshape(-1, 4, 4)
-    probs = np.asarray(probs, dtype=float)
-    # row 2 of each rotation: the object-frame direction that points up from the table
-    up = transforms[:, 2, :3]
-    if merge_deg > 0 and len(probs) > 1:
-        adjacent = np.clip(up @ up.T, -1.0, 1.0) >= math.cos(math.radians(merge_deg))
-        n_groups, labels = connected_components(csr_matrix(adjacent), directed=False)
-    else:
-        n_groups, labels = len(probs), np.arange(len(probs))
-    groups = []
-    for g in range(n_groups):
-        members = np.flatnonzero(labels == g)
-        best = int(members[np.argmax(probs[members])])
-        upright = bool(np.any(up[members, 2] > 1.0 - 1e-9))
-        groups.append((float(probs[members].sum()), best, len(members), upright))
-    groups.sort(key=lambda x: (-x[0], x[1]))
-    kept = [grp for grp in groups if grp[0] >= floor][:max_poses] or groups[:1]
-    if keep_upright and not any(grp[3] for grp in kept):
-        extra = [grp for grp in groups if grp[3]]
-        if extra:
-            kept = (kept[: max_poses - 1] if len(kept) >= max_poses else kept) + extra[:1]
-    total = sum(grp[0] for grp in kept)
-    poses = []
-    for i, (p, best, n, upright) in enumerate(kept):
-        tf = transforms[best].copy()
-        centre = tf[:3, :3] @ com + tf[:3, 3]
-        tf[:2, 3] -= centre[:2]  # com above the table origin
-        poses.append(
-            StablePose(id=i, transform=tf, probability=p / total, raw_probability=p, n_facets=n, upright=upright)
-        )
-    return poses, float(total)
-
-
 # ----------------------------------------------------------------------------------
-# the stage
+# preparing an object
 
 
 def obj_text(mesh: trimesh.Trimesh) -> str:
@@ -657,97 +500,6 @@ def prepare_object(
         warnings=list(flags.get("warnings", [])),
     )
     return mesh, props
-
-
-def run_prepare_object(
-    mesh_path: str | os.PathLike,
-    out_dir: str | os.PathLike,
-    *,
-    name: str | None = None,
-    scale: float = 1.0,
-    variants: Mapping[str, Mapping[str, float]] | None = None,
-    friction: float = 0.5,
-    stable_pose_floor: float = 0.05,
-    max_stable_poses: int = 6,
-    stable_pose_merge_deg: float = 15.0,
-    keep_upright_pose: bool = True,
-    convex: Mapping[str, Any] | None = None,
-    cache_dir: str | os.PathLike | None = None,
-    mesh_out: str | os.PathLike | None = None,
-    convex_out: str | os.PathLike | None = None,
-    properties_out: str | os.PathLike | None = None,
-    allow_any_size: bool = False,
-    log: logging.Logger | None = None,
-) -> ObjectProperties:
-    """The objects stage for one object: write mesh, convex parts and properties.
-
-    Writes ``mesh.obj``, ``convex_parts.obj`` and ``properties.json`` into ``out_dir``
-    (each atomically; ``*_out`` override single paths). Arguments as in
-    :func:`prepare_object`, plus ``convex`` (overrides of :data:`graspqm.convex.DEFAULT_CONVEX`) and
-    ``cache_dir`` (decomposition cache, e.g. ``results/.cache/convex``).
-    """
-    log = log or LOG
-    out = Path(out_dir)
-    t0 = time.perf_counter()
-    mesh = load_mesh(mesh_path, scale, allow_any_size)
-    t_load = time.perf_counter() - t0
-    flags = mesh.metadata["graspqm"]
-    log.info(
-        "%s: %d vertices, %d faces, extents %s mm, watertight=%s repaired=%s, %d warnings%s (%.2f s)",
-        mesh_path, len(mesh.vertices), len(mesh.faces), np.round(mesh.extents * 1000, 1).tolist(),
-        flags["watertight"], flags["repaired"], len(flags["warnings"]),
-        f" ({', '.join(flags['warnings'])})" if flags["warnings"] else "", t_load,
-    )
-    t1 = time.perf_counter()
-    mesh, props = prepare_object(
-        mesh_path, name=name, scale=scale, variants=variants, friction=friction,
-        stable_pose_floor=stable_pose_floor, max_stable_poses=max_stable_poses,
-        stable_pose_merge_deg=stable_pose_merge_deg, keep_upright_pose=keep_upright_pose, mesh=mesh,
-    )
-    t_props = time.perf_counter() - t1
-    log.info(
-        "%s: volume %.1f cm^3, rho %.1f mm, %d variants (%s), %d stable poses covering %.2f "
-        "of the raw probability (%.2f s)",
-        props.name, props.volume * 1e6, props.rho * 1000, len(props.variants),
-        ", ".join(f"{v.name} {v.mass * 1000:.0f} g" for v in props.variants.values()),
-        len(props.stable_poses), props.stable_pose_coverage, t_props,
-    )
-    try:
-        dec = convex_decomposition(mesh, convex, cache_dir)
-    except InputError as e:
-        raise InputError(mesh_path, e.problem, key=e.key) from None
-    props.convex = {
-        "method": dec.method,
-        "n_parts": len(dec.parts),
-        "n_vertices": dec.n_vertices,
-        "max_vertices_per_part": dec.max_vertices_per_part,
-        "hausdorff_mm": dec.hausdorff["hausdorff"] * 1000.0,
-        "mesh_to_parts_mm": dec.hausdorff["mesh_to_parts"] * 1000.0,
-        "parts_to_mesh_mm": dec.hausdorff["parts_to_mesh"] * 1000.0,
-        "volume": dec.volume,
-        "threshold": dec.threshold,
-        "tries": dec.tries,
-        "params": dict(dec.params),
-        "cache_key": dec.cache_key,
-    }
-    log.info(
-        "%s: %d convex parts by %s%s, %d vertices (at most %d per part), %.2f mm from the mesh "
-        "(Hausdorff), parts volume %.2f x mesh volume (%.2f s)",
-        props.name, len(dec.parts), dec.method, " (cached)" if dec.from_cache else "", dec.n_vertices,
-        dec.max_vertices_per_part, props.convex["hausdorff_mm"], dec.volume / props.volume, dec.seconds,
-    )
-    if props.convex["hausdorff_mm"] > dec.params["max_hausdorff_mm"]:
-        log.warning(
-            "%s: convex parts are %.2f mm from the mesh (Hausdorff), above the bound of %.2f mm "
-            "(object_prep.convex.max_hausdorff_mm) after %d coacd runs: the physics collides "
-            "with a shape this far from the planned surface",
-            props.name, props.convex["hausdorff_mm"], dec.params["max_hausdorff_mm"], len(dec.tries),
-        )
-    write_text(obj_text(mesh), mesh_out or out / MESH_FILE)
-    write_text(convex_parts_text(dec.parts), convex_out or out / CONVEX_FILE)
-    write_json(props.to_dict(), properties_out or out / PROPERTIES_FILE)
-    log.info("%s: written to %s in %.2f s total", props.name, out, time.perf_counter() - t0)
-    return props
 
 
 # ----------------------------------------------------------------------------------

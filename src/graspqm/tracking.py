@@ -40,8 +40,7 @@ import pandas as pd
 
 from . import __version__
 from .errors import InputError
-from .io import read_parquet, write_parquet
-from .models import ExperimentResult, ExperimentSpec, InsufficientData, run_experiment
+from .models import ExperimentResult, ExperimentSpec, run_experiment
 
 log = logging.getLogger(__name__)
 
@@ -87,6 +86,28 @@ def tracking_uri(results_dir: str | os.PathLike) -> str:
     return f"sqlite:///{Path(results_dir).resolve() / 'mlflow.db'}"
 
 
+def _create_sqlite_store(db: Path) -> None:
+    """Create a new SQLite store's schema in a scratch file and rename it into place.
+
+    MLflow builds the schema table by table on the first connection; a job killed
+    meanwhile (Ctrl-C, a cluster's time limit) left a half-made database whose next
+    open fails with "table ... already exists". Renamed only when complete, the store
+    is either absent or whole.
+    """
+    from mlflow.tracking import MlflowClient
+
+    db.parent.mkdir(parents=True, exist_ok=True)
+    if db.exists():
+        return
+    scratch = db.with_name(f".{db.name}.{os.getpid()}.{time.time_ns()}.tmp")  # new name: MLflow caches stores per URI
+    scratch.unlink(missing_ok=True)
+    try:
+        MlflowClient(tracking_uri=f"sqlite:///{scratch}").search_experiments(max_results=1)  # builds the schema
+        os.replace(scratch, db)
+    finally:
+        scratch.unlink(missing_ok=True)
+
+
 def init_store(uri: str, experiment: str, artifact_root: str | os.PathLike | None = None) -> str:
     """Create the tracking store and the experiment if they do not exist; return the experiment id.
 
@@ -107,7 +128,7 @@ def init_store(uri: str, experiment: str, artifact_root: str | os.PathLike | Non
     from mlflow.tracking import MlflowClient
 
     if uri.startswith("sqlite:///"):
-        Path(uri.removeprefix("sqlite:///")).parent.mkdir(parents=True, exist_ok=True)
+        _create_sqlite_store(Path(uri.removeprefix("sqlite:///")))
     client = MlflowClient(tracking_uri=uri)
     exp = client.get_experiment_by_name(experiment)
     if exp is not None:
@@ -467,44 +488,6 @@ def select_and_log(dataset: pd.DataFrame, specs: Sequence[ExperimentSpec], conte
                      # true labels as rows; kept in the results table for the report's figures
                      "confusion": result.confusion.to_json(orient="split")})
     return pd.DataFrame(rows)
-
-
-def run_select_models(dataset_path, specs, out_results, *, tracking_uri, experiment, study, hands, objects,
-                      config_digest, seed, cv_folds=5, test_size=0.2, log=None) -> pd.DataFrame:
-    """Workflow entry: one model-selection job (a dataset x label scheme x feature set).
-
-    ``specs`` are :meth:`ExperimentSpec.to_dict` dicts (the rule's params, so that
-    editing one classifier's grid reruns only the jobs that use it).
-    """
-    log = log or logging.getLogger(__name__)
-    dataset = read_parquet(dataset_path)
-    specs = [ExperimentSpec.from_dict(s) for s in specs]
-    context = RunContext(uri=tracking_uri, experiment=experiment, study=study, hands=list(hands),
-                         objects=list(objects), config_digest=config_digest, test_size=test_size,
-                         dataset_source=str(Path(dataset_path).resolve()))
-    t0 = time.perf_counter()
-    rows = []
-    skipped = 0
-    logged_dataset = training_dataset(dataset, specs[0].dataset, context.dataset_source) if specs else None
-    for k, spec in enumerate(specs, 1):
-        try:
-            df = select_and_log(dataset, [spec], context, seed=seed, cv_folds=cv_folds, test_size=test_size,
-                                mlflow_dataset=logged_dataset)
-        except InsufficientData as e:
-            skipped += 1
-            log.warning("[%d/%d] skipped: %s", k, len(specs), e)
-            row = {k_: v for k_, v in spec.to_dict().items() if k_ != "grid"}
-            rows.append(pd.DataFrame([{**row, "status": "skipped", "reason": str(e)}]))
-            continue
-        df["status"], df["reason"] = "ok", ""
-        r = df.iloc[0]
-        log.info("[%d/%d] %s: cv %.3f +- %.3f, test %.3f (baseline %.3f), %.1f s", k, len(specs), spec.name,
-                 r["cv_mean"], r["cv_std"], r["test_accuracy"], r["baseline_accuracy"], time.perf_counter() - t0)
-        rows.append(df)
-    out = pd.concat(rows, ignore_index=True) if rows else pd.DataFrame()
-    log.info("%d experiments run, %d skipped for too little data", len(specs) - skipped, skipped)
-    write_parquet(out, out_results)
-    return out
 
 
 def _model_uri(uri: str, run_id: str) -> str:
