@@ -115,7 +115,6 @@ class _Run:
         self.realised = ([], np.zeros((0, 3)), np.zeros((0, 3)))  # links, points, normals at the lift's start
         self.closing_shift = math.nan  # m the object moved from the start of closing to the lift
         self.realised_q = np.asarray(trial.q_open, dtype=float)  # joint values at the lift's start
-        self.skipped_steps = 0  # approach steps not simulated (the path was clear: _clear_ticks)
         # a noisy trial runs on through an approach/table collision: its final state is scored by the
         # outcome policy; run_failure is the first failure after that collision
         self.run_on = bool(self.pr.run_on_collisions) and not trial.nominal
@@ -230,10 +229,9 @@ class _Run:
         k0 = self._clear_ticks(pre, axis, orn, n_path)
         if k0:
             # the path up to tick k0 is clear by approach_clearance: no contact could arise there, so
-            # the hand starts at tick k0, moving at the approach speed (docs/simulation.md, "The approach")
+            # the hand starts at tick k0, moving at the approach speed (docs/simulation.md, "The clear part of the approach")
             w.set_hand_pose(tuple(pre + (k0 / n_path) * t.standoff * axis), orn, reset=True,
                             velocity=tuple(pr.approach_speed * axis))
-            self.skipped_steps = k0 * pr.control_every
         for k in range(k0 + 1, n_total + 1):
             s = min(1.0, k / n_path) if n_path else 1.0
             if k <= n_path:
