@@ -12,11 +12,11 @@ The protocol as simulated is described in ``docs/simulation.md``.
 from .closing import ClosingController, make_controller
 from .execute import Trial, clear_travel, execute
 from .protocol import EXCLUDED_MODES, FAILURE_MODES, OUTCOMES, UNSTABLE_MODES, Protocol
-from .shard import EXECUTION_COLUMNS, gather, run_gather, run_shard, run_simulate_shard, shard_candidates
+from .shard import EXECUTION_COLUMNS, gather, run_shard, shard_candidates
 from .world import World
 
 __all__ = [
     "EXCLUDED_MODES", "EXECUTION_COLUMNS", "FAILURE_MODES", "OUTCOMES", "UNSTABLE_MODES",
-    "ClosingController", "Protocol", "Trial", "World", "clear_travel", "execute", "gather", "make_controller", "run_gather", "run_shard", "run_simulate_shard",
+    "ClosingController", "Protocol", "Trial", "World", "clear_travel", "execute", "gather", "make_controller", "run_shard",
     "shard_candidates",
 ]
