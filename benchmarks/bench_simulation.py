@@ -51,6 +51,7 @@ from graspqm.configcheck import config_path  # noqa: E402
 from graspqm.hands import load_hand  # noqa: E402
 from graspqm.labels import cluster_votes, label_clusters  # noqa: E402
 from graspqm.objects import load_object  # noqa: E402
+from graspqm.outcomes import PHASES as PROTOCOL_PHASES  # noqa: E402
 from graspqm.stages.objects import run_prepare_object  # noqa: E402
 from graspqm.simulation import Protocol, World  # noqa: E402
 from graspqm.simulation.shard import run_shard  # noqa: E402
@@ -69,7 +70,7 @@ RUNS = {
     "approach stepped": ({"approach_clearance_mm": 0.0}, 0.0),
     "approach stepped, moved 1 um": ({"approach_clearance_mm": 0.0}, 1e-6),
 }
-PHASES = ("", "settle", "approach", "close", "squeeze", "lift", "tilt", "hold")
+PHASES = ("", *PROTOCOL_PHASES)  # "": settling the stable poses, once per shard
 
 
 def markdown(df: pd.DataFrame) -> str:

@@ -29,6 +29,7 @@ from scipy.stats import norm
 
 from .errors import InputError
 from .metrics import SEVEN
+from .outcomes import EXCLUSION_POLICIES, OUTCOMES, policy_outcome
 
 #: Normalised feature columns of the paper's seven metrics.
 SEVEN_NORM: tuple[str, ...] = tuple(f"{m}_norm" for m in SEVEN)
@@ -36,7 +37,6 @@ SEVEN_NORM: tuple[str, ...] = tuple(f"{m}_norm" for m in SEVEN)
 EXTRAS: tuple[str, ...] = ("epsilon_norm", "force_closure", "n_contacts", "family_power", "family_precision",
                           "family_antipodal")
 
-OUTCOMES = ("stable", "unstable", "excluded")
 BINARY = ("stable", "unstable")
 CATEGORIES = ("robust", "fragile", "futile")
 
@@ -65,10 +65,6 @@ def wilson_interval(k, n, confidence: float = 0.95) -> tuple[np.ndarray, np.ndar
 
 def voting_outcome(executions: pd.DataFrame, policy: str = "paper", source: str = "executions") -> np.ndarray:
     """Each execution's outcome under the exclusion ``policy`` (stable / unstable / excluded)."""
-    # imported here, not at the top: graspqm.simulation loads pybullet, which prints its build time on
-    # import, and labels is imported by the graspqm command (via models) and the figures
-    from .simulation.protocol import EXCLUSION_POLICIES, policy_outcome
-
     if policy not in EXCLUSION_POLICIES:
         raise InputError(source, f"unknown exclusion policy {policy!r}; known: {list(EXCLUSION_POLICIES)}",
                          key="simulation.exclusion_policy")

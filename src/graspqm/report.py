@@ -36,8 +36,9 @@ from .palette import CATEGORY_COLOURS, HAND_COLOURS, OURS_COLOURS, PAPER_COLOURS
 log = logging.getLogger(__name__)
 
 
-#: Failure modes in protocol order (others follow, alphabetically).
-FAILURE_MODES: tuple[str, ...] = (
+#: The order figures and tables list failure modes in (others follow, alphabetically); the vocabulary
+#: itself is graspqm.outcomes.FAILURE_MODES.
+MODE_ORDER: tuple[str, ...] = (
     "approach_collision", "object_moved_before_grasp", "dropped_while_closing", "slipped_during_lift",
     "dropped_during_hold", "unstable_simulation",
 )
@@ -241,8 +242,8 @@ def plot_label_counts(dataset: pd.DataFrame, path: str | os.PathLike, source: st
 
 
 def _mode_order(modes: Sequence[str]) -> list[str]:
-    known = [m for m in FAILURE_MODES if m in modes]
-    return known + sorted(m for m in modes if m not in FAILURE_MODES)
+    known = [m for m in MODE_ORDER if m in modes]
+    return known + sorted(m for m in modes if m not in MODE_ORDER)
 
 
 def _mode_colours(modes: Sequence[str]) -> dict[str, str]:
@@ -251,7 +252,7 @@ def _mode_colours(modes: Sequence[str]) -> dict[str, str]:
     cmap = matplotlib.colormaps["tab10"]
     # skip tab10's green and red (indices 2, 3): they mean Robust and Futile here
     palette = [matplotlib.colors.to_hex(cmap(i)) for i in (0, 1, 4, 5, 6, 7, 8, 9)]
-    order = list(FAILURE_MODES) + sorted(m for m in modes if m not in FAILURE_MODES)
+    order = list(MODE_ORDER) + sorted(m for m in modes if m not in MODE_ORDER)
     return {m: palette[order.index(m) % len(palette)] for m in modes}
 
 

@@ -13,7 +13,7 @@ import pandas as pd
 from .errors import InputError
 from .io import atomic_path, write_text
 from .labels import BINARY, CATEGORIES, OUTCOMES
-from .report import FAILURE_MODES, require
+from .report import MODE_ORDER, require
 from .tables import markdown_table, to_html_page
 
 
@@ -153,7 +153,7 @@ def run_summary(candidates: pd.DataFrame | None, executions: pd.DataFrame | None
 
 
 def _mode_key(mode: str) -> tuple[int, str]:
-    return (FAILURE_MODES.index(mode) if mode in FAILURE_MODES else len(FAILURE_MODES), mode)
+    return (MODE_ORDER.index(mode) if mode in MODE_ORDER else len(MODE_ORDER), mode)
 
 
 def write_run_summary(summary: RunSummary, csv: str | os.PathLike | None = None,
