@@ -2,7 +2,7 @@
 
 Which joints move, and which stop when a link touches, is the hand's closing rule
 (:mod:`graspqm.closing_rule`, chosen by the sidecar's ``closing.strategy``): the same
-rule the physics controller follows (:mod:`graspqm.simulation.closing`). Here a link
+rule the physics controller follows (:mod:`graspqm.simulation.controller`). Here a link
 touches when it comes within ``tol`` of the object, which never moves.
 
 How a joint advances: conservative advancement, not fixed steps. With d the fcl

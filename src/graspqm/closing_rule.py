@@ -4,7 +4,7 @@ A hand's controller decides which joints move while the hand closes and what eac
 joint does once the hand has closed. That decision is written here once, per
 strategy named in the hand's sidecar (``closing.strategy``), and both closers follow
 it: the kinematic planner (:mod:`graspqm.closing`, links touching a fixed object
-within a tolerance) and the physics controller (:mod:`graspqm.simulation.closing`,
+within a tolerance) and the physics controller (:mod:`graspqm.simulation.controller`,
 links touching a movable object in pybullet). ``docs/simulation.md`` ("One closing
 rule") says where the two can still differ and how far they do.
 

@@ -19,6 +19,7 @@ from graspqm.kinematics import fk
 from graspqm.objects import ObjectModel, prepare_object
 from graspqm.sampler_params import SamplerParams
 from graspqm.transforms import inverse_pose
+from graspqm.simulation.controller import make_controller
 
 HANDS = Path(__file__).resolve().parents[2] / "config" / "hands"
 
@@ -181,8 +182,6 @@ def test_a_strategy_the_joints_cannot_carry_out_stops_at_the_hand_check(tmp_path
 
 
 def test_planner_and_physics_follow_one_rule_object(barrett):
-    from graspqm.simulation.closing import make_controller
-
     planner = make_strategy(barrett, hand_geometry(barrett))
     physics = make_controller(barrett, np.asarray(barrett.efforts))
     assert type(planner.rule) is type(physics.rule) is Breakaway

@@ -9,7 +9,7 @@
 The protocol as simulated is described in ``docs/simulation.md``.
 """
 
-from .closing import ClosingController, make_controller
+from .controller import ClosingController, make_controller
 from .execute import Trial, clear_travel, execute
 from .protocol import EXCLUDED_MODES, FAILURE_MODES, OUTCOMES, UNSTABLE_MODES, Protocol
 from .shard import EXECUTION_COLUMNS, gather, run_shard, shard_candidates

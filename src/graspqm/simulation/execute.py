@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pybullet as p
 
-from .closing import make_controller
+from .controller import make_controller
 from .protocol import EXCLUDED_MODES, RUN_ON_MODES, Protocol
 from .world import World, tilt
 

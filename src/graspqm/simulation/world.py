@@ -343,7 +343,7 @@ class World:
                                     forces=self._caps, positionGains=self._gains, physicsClientId=self.client)
 
     def set_hold(self, hold, force_scale: float = 1.0) -> None:
-        """The hand's hold (:class:`graspqm.simulation.closing.Hold`): gripping joints press
+        """The hand's hold (:class:`graspqm.simulation.controller.Hold`): gripping joints press
         with their force cap times ``force_scale``; the others hold position with their cap."""
         c = self.client
         targets = np.minimum(np.maximum(hold.targets, self._lo), self._hi)
