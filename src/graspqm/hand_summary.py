@@ -9,7 +9,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputError
+import pybullet as p
+
+from .bullet_hand import load_bullet_hand
 from .hands import HandModel
 from .urdf import Link
 
@@ -128,15 +130,8 @@ def pybullet_joint_indices(urdf_path: str | os.PathLike) -> dict[str, int]:
     InputError
         When pybullet cannot load the URDF.
     """
-    import pybullet as p
-
     cid = p.connect(p.DIRECT)
     try:
-        try:
-            body = p.loadURDF(str(urdf_path), useFixedBase=True, physicsClientId=cid)
-        except p.error as e:
-            raise InputError(urdf_path, f"pybullet cannot load this URDF: {e}") from None
-        return {p.getJointInfo(body, i, physicsClientId=cid)[1].decode(): i
-                for i in range(p.getNumJoints(body, physicsClientId=cid))}
+        return dict(load_bullet_hand(urdf_path, cid, fixed_base=True).joint_index)
     finally:
         p.disconnect(cid)

@@ -29,6 +29,7 @@ from typing import Mapping, Sequence
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from .bullet_hand import load_bullet_hand
 from .errors import InputError
 from .io import atomic_path
 from .kinematics import fk
@@ -266,19 +267,13 @@ class GraspScene:
                 vs = p.createVisualShape(p.GEOM_BOX, halfExtents=[1.0, 1.0, 0.01], rgbaColor=list(TABLE_RGBA),
                                          physicsClientId=c)
                 self.table = p.createMultiBody(0, -1, vs, basePosition=[0, 0, -0.01], physicsClientId=c)
-            self.hand = p.loadURDF(str(hand.urdf_path), useFixedBase=True, physicsClientId=c)
-            joints = {}
-            for j in range(p.getNumJoints(self.hand, physicsClientId=c)):
-                info = p.getJointInfo(self.hand, j, physicsClientId=c)
-                joints[info[1].decode()] = j
-            missing = [n for n in hand.joint_names if n not in joints]
-            if missing:
-                raise InputError(hand.urdf_path, f"joints {missing} not found by pybullet", key="joints")
-            self.joint_ids = [joints[n] for n in hand.joint_names]
+            bh = load_bullet_hand(hand.urdf_path, c, fixed_base=True)
+            self.hand = bh.body
+            self.joint_ids = bh.joint_ids(hand.joint_names, hand.urdf_path)
             self.hand_links = [-1] + list(range(p.getNumJoints(self.hand, physicsClientId=c)))
             # The URDF's root is the pybullet base; its frame in the palm frame is fixed
             # (the palm is moved by no joint), so the palm pose gives the base pose.
-            root = p.getBodyInfo(self.hand, physicsClientId=c)[0].decode()
+            root = bh.root_link
             self.root_in_palm = fk(hand, np.zeros((1, hand.n_q)))[root][0]
             # pybullet places a base by its inertial frame: keep that offset
             dyn = p.getDynamicsInfo(self.hand, -1, physicsClientId=c)

@@ -24,6 +24,7 @@ from typing import Mapping, Sequence
 import numpy as np
 import pybullet as p
 
+from ..bullet_hand import load_bullet_hand
 from ..errors import InputError
 from ..hands import joint_caps
 
@@ -144,24 +145,14 @@ class World:
 
         h = self.hand_model
         flags = p.URDF_USE_INERTIA_FROM_FILE
-        self.hand = p.loadURDF(str(h.urdf_path), basePosition=PARK, useFixedBase=False, flags=flags,
-                               physicsClientId=c)
-        base_name = p.getBodyInfo(self.hand, physicsClientId=c)[0].decode()
-        if base_name != h.palm_link:
+        bh = load_bullet_hand(h.urdf_path, c, fixed_base=False, position=PARK, flags=flags)
+        self.hand = bh.body
+        if bh.root_link != h.palm_link:
             raise InputError(h.sidecar_path, f"palm link {h.palm_link!r} must be the URDF's root link "
-                             f"(root is {base_name!r})", key="palm_link")
-        by_name, link_of = {}, {}
-        for j in range(p.getNumJoints(self.hand, physicsClientId=c)):
-            info = p.getJointInfo(self.hand, j, physicsClientId=c)
-            by_name[info[1].decode()] = j
-            link_of[info[12].decode()] = j
-        link_of[base_name] = -1
-        self.link_index = link_of
-        self.link_name = {v: k for k, v in link_of.items()}
-        missing = [n for n in h.joint_names if n not in by_name]
-        if missing:
-            raise InputError(h.urdf_path, f"joints {missing} not found by pybullet", key="joints")
-        self.joint_ids = [by_name[n] for n in h.joint_names]
+                             f"(root is {bh.root_link!r})", key="palm_link")
+        self.link_index = dict(bh.link_index)
+        self.link_name = {v: k for k, v in bh.link_index.items()}
+        self.joint_ids = bh.joint_ids(h.joint_names, h.urdf_path)
         self.joint_of_link = {j: i for i, j in enumerate(self.joint_ids)}  # pybullet link index -> q index
         self.prismatic = np.array([t == "prismatic" for t in h.joint_types])
         efforts, close = joint_caps(h)
