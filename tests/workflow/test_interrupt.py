@@ -21,12 +21,20 @@ pytestmark = pytest.mark.workflow
 README_RUN = [SNAKEMAKE, "--cores", "2", "--configfile", str(REPO / "config/tiny.yaml")]
 
 
+def _as_a_terminal_runs_it() -> None:
+    """A terminal's foreground job takes Ctrl-C and SIGTERM by default; a test process started in the
+    background of a non-interactive shell (``cmd &``) has SIGINT ignored, and its children would inherit that."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def start(workdir: Path) -> subprocess.Popen:
     """The README's command in its own process group, as a terminal would run it."""
     env = dict(os.environ, MPLBACKEND="Agg")
     env.pop("MLFLOW_TRACKING_URI", None)
     return subprocess.Popen(README_RUN + ["-s", str(REPO / "Snakefile"), "-d", str(workdir)], cwd=workdir, env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True,
+                            preexec_fn=_as_a_terminal_runs_it)
 
 
 def interrupt_mid_simulation(workdir: Path, sig: int) -> tuple[str, list[Path]]:
