@@ -6,9 +6,10 @@ after the change into two folders, then
 
     .venv/bin/python benchmarks/compare_results.py RUN_A RUN_B
 
-- Parquet and CSV tables: ``pandas.testing.assert_frame_equal(check_exact=True)``, with
-  the columns that measure the machine left out (``*_seconds``, ``wall*``, ``*_time``,
-  timestamps) and MLflow's ``run_id`` / ``model_uri`` (new per run);
+- Parquet and CSV tables, every one under results/ (not only the ones
+  ``tests/cluster/compare_runs.py`` checks for the cluster and interrupt tests): read and
+  compared as it does, ``assert_frame_equal(check_exact=True)`` without its ``VARYING``
+  columns (wall-clock seconds, MLflow's ids);
 - JSON: equal once timing keys and the run's and the repository's absolute paths are set aside;
 - Markdown, HTML and LaTeX: byte for byte.
 
@@ -26,19 +27,15 @@ from pathlib import Path
 
 import pandas as pd
 
-IGNORE = re.compile(r"((^|_)seconds$|^run_id$|^model_uri$|timestamp|^wall|_time$)", re.I)
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from tests.cluster.compare_runs import VARYING, read  # noqa: E402  (one definition of a run's varying columns)
+
 SKIP_DIRS = ("mlartifacts", ".cache", "mlruns")
 
 
 def files(root: Path, suffixes: tuple[str, ...]) -> list[Path]:
     return sorted(p.relative_to(root) for p in root.rglob("*")
                   if p.suffix in suffixes and not any(s in p.parts for s in SKIP_DIRS))
-
-
-def read_table(path: Path) -> pd.DataFrame | None:
-    if path.suffix == ".parquet":
-        return pd.read_parquet(path)
-    return pd.read_csv(path) if path.stat().st_size else None
 
 
 def normalised(obj, roots: tuple[str, ...]):
@@ -68,19 +65,16 @@ def main(argv=None) -> int:
         bad += 1
     same, ignored = 0, set()
     for rel in sorted(set(ta) & set(tb)):
-        da, db = read_table(a / rel), read_table(b / rel)
-        if da is None or db is None:
-            ok = da is None and db is None
-        else:
-            drop = {c for c in (*da.columns, *db.columns) if IGNORE.search(str(c))}
-            ignored |= drop
-            try:
-                pd.testing.assert_frame_equal(da.drop(columns=list(drop), errors="ignore"),
-                                              db.drop(columns=list(drop), errors="ignore"), check_exact=True)
-                ok = True
-            except AssertionError as e:
-                ok = False
-                print("DIFF", rel, " ".join(str(e).splitlines()[:4]))
+        da, db = read(a / rel), read(b / rel)
+        drop = {c for c in (*da.columns, *db.columns) if c in VARYING}
+        ignored |= drop
+        try:
+            pd.testing.assert_frame_equal(da.drop(columns=list(drop), errors="ignore"),
+                                          db.drop(columns=list(drop), errors="ignore"), check_exact=True)
+            ok = True
+        except AssertionError as e:
+            ok = False
+            print("DIFF", rel, " ".join(str(e).splitlines()[:4]))
         same += ok
         bad += not ok
     print(f"tables: {len(set(ta) & set(tb))} compared, {same} identical; columns left out: {sorted(ignored)}")

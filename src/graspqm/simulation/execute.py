@@ -490,8 +490,8 @@ def clear_travel(world: World, pre, axis, orn, distance: float, clearance: float
         gap_obj = world.hand_clearance(horizon)[0]
     if travel > 0.0:
         world.set_hand_pose(tuple(pre), orn, reset=True)
-    # the last query may have found the object nearer than the step assumed: it never is
-    # (conservative advancement), but a tolerance-free guard costs nothing
+    # conservative advancement keeps the object at least `clearance` away in exact arithmetic;
+    # pybullet's distances are GJK estimates, so a last gap short of it skips nothing
     return travel if gap_obj >= clearance - 1e-9 else 0.0
 
 
