@@ -30,6 +30,7 @@ from scipy.stats import norm
 from .errors import InputError
 from .metrics import SEVEN
 from .outcomes import EXCLUSION_POLICIES, OUTCOMES, policy_outcome
+from .perturbations import Perturbations, enough_votes
 
 #: Normalised feature columns of the paper's seven metrics.
 SEVEN_NORM: tuple[str, ...] = tuple(f"{m}_norm" for m in SEVEN)
@@ -63,21 +64,57 @@ def wilson_interval(k, n, confidence: float = 0.95) -> tuple[np.ndarray, np.ndar
         return np.minimum(centre - half, p).clip(0.0, 1.0), np.maximum(centre + half, p).clip(0.0, 1.0)
 
 
-def voting_outcome(executions: pd.DataFrame, policy: str = "paper", source: str = "executions") -> np.ndarray:
-    """Each execution's outcome under the exclusion ``policy`` (stable / unstable / excluded)."""
+def voting_outcome(executions: pd.DataFrame, policy: str = "paper", source: str = "executions",
+                   rule: Perturbations | None = None) -> np.ndarray:
+    """Each execution's outcome under the exclusion ``policy`` (stable / unstable / excluded).
+
+    With ``rule`` (the study's perturbations), a policy counts a cluster's draws only up to
+    the round where it had enough votes (:func:`graspqm.perturbations.enough_votes`); the
+    later rounds, drawn for another policy, do not vote under it ("excluded"). The shard
+    stops drawing at the headline policy's point, so for that policy nothing changes; for
+    the other it keeps the vote set that policy's own rule would have drawn, which is what
+    lets the shard stop running noisy trials on through a collision once the ``outcome``
+    policy has its votes (docs/simulation.md, "Exclusion policies").
+    """
     if policy not in EXCLUSION_POLICIES:
         raise InputError(source, f"unknown exclusion policy {policy!r}; known: {list(EXCLUSION_POLICIES)}",
                          key="simulation.exclusion_policy")
     if policy == "paper":
-        return executions["outcome"].to_numpy(dtype=object)
-    _require(executions, ("outcome", "failure_mode", "final_outcome", "nominal"), source)
-    return policy_outcome(executions["outcome"], executions["failure_mode"].fillna(""),
-                          executions["final_outcome"], executions["nominal"], policy)
+        vote = executions["outcome"].to_numpy(dtype=object)
+    else:
+        _require(executions, ("outcome", "failure_mode", "final_outcome", "nominal"), source)
+        vote = policy_outcome(executions["outcome"], executions["failure_mode"].fillna(""),
+                              executions["final_outcome"], executions["nominal"], policy)
+    if rule is not None and len(executions):
+        _require(executions, ("grasp_id", "noise_draw"), source)
+        vote = np.where(counted_rounds(executions["grasp_id"], executions["noise_draw"], vote, rule), vote, "excluded")
+    return vote
 
 
-def cluster_votes(executions: pd.DataFrame, policy: str = "paper") -> pd.DataFrame:
-    """Per grasp_id (with hand, object): ``votes`` and ``stable`` under ``policy``."""
-    vote = voting_outcome(executions, policy)
+def counted_rounds(grasp_id, noise_draw, vote, rule: Perturbations) -> np.ndarray:
+    """Per execution: is its round (draw) among those its cluster's policy counts?
+
+    Rounds in draw order, each cluster's votes summed round by round; a round counts when
+    the cluster did not have enough (:func:`graspqm.perturbations.enough_votes`) after
+    the rounds before it.
+    """
+    vote = np.asarray(vote, dtype=object)
+    df = pd.DataFrame({"g": np.asarray(grasp_id), "k": np.asarray(noise_draw, dtype=np.int64),
+                       "v": vote != "excluded", "s": vote == "stable"})
+    per = df.groupby(["g", "k"], sort=True)[["v", "s"]].sum()
+    cum = per.groupby(level="g").cumsum()
+    k = per.index.get_level_values("k").to_numpy()
+    done = enough_votes(rule, k + 1, cum["v"].to_numpy(), cum["s"].to_numpy(), (cum["v"] - cum["s"]).to_numpy())
+    done = pd.Series(done, index=per.index)
+    # a round counts while no earlier round had already made the cluster's votes enough
+    before = done.groupby(level="g").shift(1, fill_value=False).astype(bool).groupby(level="g").cummax()
+    keep = ~before
+    return keep.reindex(pd.MultiIndex.from_arrays([df["g"], df["k"]])).to_numpy(dtype=bool)
+
+
+def cluster_votes(executions: pd.DataFrame, policy: str = "paper", rule: Perturbations | None = None) -> pd.DataFrame:
+    """Per grasp_id (with hand, object): ``votes`` and ``stable`` under ``policy`` (``rule``: :func:`voting_outcome`)."""
+    vote = voting_outcome(executions, policy, rule=rule)
     df = pd.DataFrame({"grasp_id": executions["grasp_id"].to_numpy(), "hand": executions["hand"].to_numpy(),
                        "object": executions["object"].to_numpy(),
                        "voting": vote != "excluded", "stable": vote == "stable"})
@@ -92,7 +129,8 @@ def _require(df: pd.DataFrame, columns: Sequence[str], what: str) -> None:
 
 
 def label_clusters(executions: pd.DataFrame, source: str = "executions", policy: str = "paper",
-                   min_votes: int = 1, settle_fragile: bool = False) -> pd.DataFrame:
+                   min_votes: int = 1, settle_fragile: bool = False,
+                   rule: Perturbations | None = None) -> pd.DataFrame:
     """Label every voting execution with its binary outcome and its cluster's category.
 
     Parameters
@@ -111,6 +149,9 @@ def label_clusters(executions: pd.DataFrame, source: str = "executions", policy:
     settle_fragile : bool
         A Fragile cluster is kept below ``min_votes`` (the simulation stopped drawing
         once it was Fragile whatever followed: ``perturbations.settle_fragile``).
+    rule : Perturbations, optional
+        The study's draws: each policy counts the rounds up to where it had enough
+        votes (:func:`voting_outcome`); ``None`` counts every round.
 
     Returns
     -------
@@ -131,7 +172,7 @@ def label_clusters(executions: pd.DataFrame, source: str = "executions", policy:
     if bad.any():
         values = sorted(map(str, executions.loc[bad, "outcome"].unique()))
         raise InputError(source, f"outcome must be one of {list(OUTCOMES)}, got {values}", key="outcome")
-    vote = voting_outcome(executions, policy, source)
+    vote = voting_outcome(executions, policy, source, rule)
     tilt = executions["gravity_tilt_deg"] if "gravity_tilt_deg" in executions.columns else 0.0
     kept = executions[list(ID_COLUMNS)].assign(gravity_tilt_deg=tilt, outcome=vote)
     kept = kept.loc[kept["outcome"] != "excluded"].copy()
@@ -157,7 +198,8 @@ def label_clusters(executions: pd.DataFrame, source: str = "executions", policy:
 
 
 def label_summary(executions: pd.DataFrame, labelled: pd.DataFrame | None = None, policy: str = "paper",
-                  min_votes: int = 1, settle_fragile: bool = False) -> dict[str, pd.DataFrame]:
+                  min_votes: int = 1, settle_fragile: bool = False,
+                  rule: Perturbations | None = None) -> dict[str, pd.DataFrame]:
     """Count labels per hand and object, and excluded executions by failure mode.
 
     Parameters
@@ -177,12 +219,13 @@ def label_summary(executions: pd.DataFrame, labelled: pd.DataFrame | None = None
         per hand. ``"excluded"``: per (hand, object, failure_mode): excluded executions.
     """
     if labelled is None:
-        labelled = label_clusters(executions, policy=policy, min_votes=min_votes, settle_fragile=settle_fragile)
+        labelled = label_clusters(executions, policy=policy, min_votes=min_votes, settle_fragile=settle_fragile,
+                                  rule=rule)
     keys = ["hand", "object"]
     cand = executions.groupby(keys)["grasp_id"].nunique().rename("candidates")
-    excl = executions[voting_outcome(executions, policy) == "excluded"]
+    excl = executions[voting_outcome(executions, policy, rule=rule) == "excluded"]
     n_excl = excl.groupby(keys).size().rename("excluded_executions")
-    votes = cluster_votes(executions, policy)
+    votes = cluster_votes(executions, policy, rule)
     all_excl = votes[votes["votes"] == 0].groupby(keys)["grasp_id"].nunique().rename("all_excluded_clusters")
     is_short = (votes["votes"] > 0) & (votes["votes"] < min_votes)
     if settle_fragile:
@@ -220,6 +263,7 @@ def build_dataset(
     policy: str = "paper",
     min_votes: int = 1,
     settle_fragile: bool = False,
+    rule: Perturbations | None = None,
 ) -> tuple[pd.DataFrame, dict[str, pd.DataFrame]]:
     """Join labelled executions with the normalised metrics of their candidates.
 
@@ -238,6 +282,8 @@ def build_dataset(
         Clusters with fewer votes are left out (counted as ``short_clusters``).
     settle_fragile : bool
         Fragile clusters are kept below ``min_votes`` (see :func:`label_clusters`).
+    rule : Perturbations, optional
+        The rounds each policy counts (see :func:`label_clusters`).
 
     Returns
     -------
@@ -263,7 +309,7 @@ def build_dataset(
     # Label the union: a cluster is all executions of a grasp_id, wherever they sit.
     executions = pd.concat(executions_list, ignore_index=True)
     labelled = label_clusters(executions, source=", ".join(sources) if len(sources) < 4 else "executions",
-                              policy=policy, min_votes=min_votes, settle_fragile=settle_fragile)
+                              policy=policy, min_votes=min_votes, settle_fragile=settle_fragile, rule=rule)
     features = [*SEVEN_NORM, *EXTRAS]
     metrics = pd.concat(metrics_list, ignore_index=True) if metrics_list else pd.DataFrame()
     _require(metrics, ["grasp_id", *features], "metrics")
@@ -284,4 +330,4 @@ def build_dataset(
     cols = [*ID_COLUMNS, "gravity_tilt_deg", *family, *features, "binary", "category", *CLUSTER_COLUMNS]
     dataset = dataset[cols]
     return dataset, label_summary(executions, labelled, policy=policy, min_votes=min_votes,
-                                  settle_fragile=settle_fragile)
+                                  settle_fragile=settle_fragile, rule=rule)

@@ -145,6 +145,21 @@ class Perturbations:
                    tuple(float(t) for t in tilts), settle)
 
 
+def enough_votes(pert: Perturbations, draws, votes, stable, unstable):
+    """Has a cluster enough after ``draws`` rounds with these votes (arrays or scalars)?
+
+    The draws' stopping rule, one definition for the shard (which stops drawing there,
+    counting the headline policy's votes, and stops running noisy trials on through a
+    collision once the ``outcome`` policy has its votes) and for the labels (each
+    exclusion policy counts the rounds up to where it had enough):
+    at least ``samples`` rounds and ``min_votes`` votes, or, with ``settle_fragile``,
+    a stable and an unstable vote.
+    """
+    draws, votes = np.asarray(draws), np.asarray(votes)
+    fragile = bool(pert.settle_fragile) & (np.asarray(stable) > 0) & (np.asarray(unstable) > 0)
+    return (draws >= pert.samples) & ((votes >= pert.min_votes) | fragile)
+
+
 def draw_noise(grasp_id: str, pose: int, k: int, pert: Perturbations, seed: int) -> tuple[np.ndarray, float, bool]:
     """Draw ``k`` of a candidate in stable pose ``pose``: (noise (6,), friction factor, nominal).
 

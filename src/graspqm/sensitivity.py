@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from .labels import CATEGORIES, build_dataset
+from .perturbations import Perturbations
 from .models import DEFAULT_GRIDS, ExperimentSpec, InsufficientData, run_experiment
 from .tables import markdown_table
 
@@ -70,6 +71,7 @@ def label_sensitivity(
     policies: Sequence[str] = ("paper", "outcome"),
     min_votes: int = 1,
     settle_fragile: bool = False,
+    samples: int | None = None,
     table2_dataset: str = "combined",
     table2_hands: Sequence[str] | None = None,
     seed: int = 0,
@@ -86,6 +88,9 @@ def label_sensitivity(
         Every hand x object pair's executions and normalised metrics.
     headline : str
         The policy the study's tables use; ``changed`` is measured against it.
+    samples : int, optional
+        The planned draws per (pose, variant): with it each policy counts the rounds up to
+        where it had enough votes (:func:`graspqm.labels.voting_outcome`); ``None``: every round.
     table2_dataset, table2_hands : the Table II dataset's name and hands (default: every hand).
     accuracies : bool
         Fit the Table II classifiers per policy (off: label shares only).
@@ -93,8 +98,10 @@ def label_sensitivity(
     ex = pd.concat(list(executions), ignore_index=True)
     hands = sorted(ex["hand"].unique())
     table2_hands = list(table2_hands) if table2_hands is not None else hands
+    rule = None if samples is None else Perturbations(samples=int(samples), min_votes=int(min_votes),
+                                                      settle_fragile=bool(settle_fragile))
     datasets = {pol: build_dataset([ex], list(metrics), policy=pol, min_votes=min_votes,
-                                   settle_fragile=settle_fragile) for pol in policies}
+                                   settle_fragile=settle_fragile, rule=rule) for pol in policies}
     rows = []
     scopes = [(h, [h]) for h in hands]
     if table2_dataset not in hands:

@@ -215,3 +215,40 @@ def test_settle_fragile_keeps_fragile_clusters_below_min_votes(executions):
     # mug:5 (stable + unstable, 2 votes) is Fragile whatever more votes say: kept; box:1 and box:3 stay short
     assert set(dataset["grasp_id"]) == {"g:box:0", "g:box:2", "g:mug:5"}
     assert summary["labels"].set_index(["hand", "object"]).loc[("barrett", "TOTAL"), "short_clusters"] == 2
+
+
+def _rounds_rows():
+    # one cluster, one pose and variant, draws 0..5: the paper policy gets votes in draws 0, 2, 4, 5
+    # (1 and 3 touched on the way); run on, draw 1 held and draw 3 dropped
+    return pd.DataFrame({
+        "grasp_id": "g:box:8", "hand": "barrett", "object": "box", "trial": range(6), "stable_pose": 0,
+        "weight_variant": "light", "noise_draw": range(6), "nominal": [True] + [False] * 5,
+        "outcome": ["stable", "excluded", "stable", "excluded", "stable", "unstable"],
+        "failure_mode": ["", "approach_collision", "", "approach_collision", "", "slipped_during_lift"],
+        "final_outcome": ["stable", "stable", "stable", "unstable", "stable", "unstable"],
+    })
+
+
+def test_each_policy_counts_the_rounds_up_to_where_it_had_enough_votes():
+    from graspqm.labels import voting_outcome
+    from graspqm.perturbations import Perturbations
+
+    ex = _rounds_rows()
+    rule = Perturbations(samples=2, min_votes=3)
+    # paper: votes after draws 0..5 = 1,1,2,2,3,4 -> enough after draw 4 (3 votes): draw 5 not counted
+    assert list(voting_outcome(ex, "paper", rule=rule)) == ["stable", "excluded", "stable", "excluded", "stable",
+                                                            "excluded"]
+    # outcome: 1,2,3 -> enough after draw 2 (>= samples 2 rounds, 3 votes): draws 3..5 not counted
+    assert list(voting_outcome(ex, "outcome", rule=rule)) == ["stable", "stable", "stable", "excluded", "excluded",
+                                                              "excluded"]
+    # without the rule every round counts (the outcome policy then sees draw 3's drop and draw 5's slip)
+    assert list(voting_outcome(ex, "outcome")) == ["stable", "stable", "stable", "unstable", "stable", "unstable"]
+    lab = label_clusters(ex, policy="outcome", min_votes=3, rule=rule)
+    assert set(lab["category"]) == {"robust"} and set(lab["votes"]) == {3}
+    # samples counts too: with 4 planned rounds the outcome policy counts draws 0..3
+    assert list(voting_outcome(ex, "outcome", rule=Perturbations(samples=4, min_votes=3)))[:5] == [
+        "stable", "stable", "stable", "unstable", "excluded"]
+    # two clusters are counted apart, whatever the row order
+    both = pd.concat([ex, ex.assign(grasp_id="g:box:9")]).sample(frac=1.0, random_state=1)
+    got = pd.Series(voting_outcome(both, "outcome", rule=rule), index=both.index)
+    assert (got[both["grasp_id"] == "g:box:9"].sort_index() == got[both["grasp_id"] == "g:box:8"].sort_index()).all()

@@ -104,3 +104,15 @@ def test_redraws_continue_the_streams_whatever_else_is_planned():
 def test_bad_votes_or_tilts_name_the_key(d, key):
     with pytest.raises(InputError, match=key.replace(".", r"\.")):
         Perturbations.from_dict(d)
+
+
+def test_enough_votes_is_the_draws_stopping_rule():
+    from graspqm.perturbations import enough_votes
+
+    pert = Perturbations(samples=3, min_votes=8)
+    assert not enough_votes(pert, 2, 12, 12, 0)  # fewer than `samples` rounds: never enough
+    assert enough_votes(pert, 3, 8, 8, 0) and not enough_votes(pert, 5, 7, 3, 4)
+    fragile = Perturbations(samples=3, min_votes=8, settle_fragile=True)
+    assert enough_votes(fragile, 3, 2, 1, 1) and not enough_votes(fragile, 3, 2, 2, 0)
+    # arrays, element by element
+    assert list(enough_votes(pert, np.array([3, 3, 2]), np.array([8, 7, 9]), 0, 0)) == [True, False, False]

@@ -476,6 +476,28 @@ def test_a_noisy_trial_runs_on_through_its_approach_collision(box, jaw):
     assert run_on["final_outcome"] in ("stable", "unstable") and run_on["steps"] > stop["steps"]
 
 
+def test_noisy_trials_run_on_only_in_the_rounds_the_outcome_policy_counts(box, jaw):
+    cands = candidates(box, n=3).iloc[[2]].copy()
+    # every trial of this candidate collides on the approach: no paper vote, so it draws up to max_draws
+    pos, quat = palm_pose(box, height=CENTRED["height"], x=0.035)
+    cands[["px", "py", "pz", "qx", "qy", "qz", "qw"]] = [[*pos, *quat]]
+    pert = {"pose_noise": {"samples": 1, "translation_m": 0.002}, "min_votes": 3, "max_draws": 6}
+    ex = run_shard(cands, box, jaw, ["light"], 0, 1, FAST, pert, 5)
+    ran = ex[ex["failure_mode"] != "infeasible_pose"].set_index("noise_draw")
+    assert list(ran.index) == [0, 1, 2, 3, 4, 5] and set(ran["outcome"]) == {"excluded"}
+    # draw 0 is nominal (never runs on); draws 1-3 run on and give the outcome policy its 3 votes;
+    # from draw 4 on that policy counts nothing more, so a collision ends the trial
+    assert set(ran.loc[[1, 2, 3], "final_outcome"]) <= {"stable", "unstable"}
+    assert set(ran.loc[[0, 4, 5], "final_outcome"]) == {"excluded"}
+    assert ran.loc[[4, 5], "steps"].max() < ran.loc[[1, 2, 3], "steps"].min()
+    # the labels count the same rounds: the outcome policy's votes are draws 1-3
+    from graspqm.labels import voting_outcome
+    from graspqm.perturbations import Perturbations
+
+    vote = voting_outcome(ran.reset_index(), "outcome", rule=Perturbations(samples=1, min_votes=3))
+    assert list(vote != "excluded") == [False, True, True, True, False, False]
+
+
 def test_protocol_reads_the_run_on_and_tilt_keys():
     pr = Protocol.from_dict({"run_on_collisions": False, "tilt_speed_deg": 45, "tilt_settle_seconds": 0.1})
     assert pr.run_on_collisions is False and pr.tilt_speed == pytest.approx(np.radians(45))

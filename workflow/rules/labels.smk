@@ -18,6 +18,7 @@ rule build_dataset:
         policy=config["simulation"]["exclusion_policy"],
         min_votes=config["simulation"]["perturbations"]["min_votes"],
         settle_fragile=config["simulation"]["perturbations"]["settle_fragile"],
+        samples=config["simulation"]["perturbations"]["pose_noise"]["samples"],  # the rounds each policy counts
     log:
         "logs/build_dataset/{dataset}.log",
     script:
@@ -36,6 +37,7 @@ rule label_sensitivity:
         headline=config["simulation"]["exclusion_policy"],
         min_votes=config["simulation"]["perturbations"]["min_votes"],
         settle_fragile=config["simulation"]["perturbations"]["settle_fragile"],
+        samples=config["simulation"]["perturbations"]["pose_noise"]["samples"],  # the rounds each policy counts
         seed=config["seed"],
         cv_folds=config["models"]["cv_folds"],
         test_size=config["models"]["test_size"],

@@ -14,4 +14,5 @@ run_build_dataset(
     policy=snakemake.params.policy,  # noqa: F821
     min_votes=snakemake.params.min_votes,  # noqa: F821
     settle_fragile=snakemake.params.settle_fragile,  # noqa: F821
+    samples=snakemake.params.samples,  # noqa: F821
 )

@@ -11,6 +11,6 @@ run_label_sensitivity(
     snakemake.output.csv,  # noqa: F821
     snakemake.output.md,  # noqa: F821
     snakemake.output.html,  # noqa: F821
-    headline=p.headline, min_votes=p.min_votes, settle_fragile=p.settle_fragile, seed=p.seed, cv_folds=p.cv_folds, test_size=p.test_size,
+    headline=p.headline, min_votes=p.min_votes, settle_fragile=p.settle_fragile, samples=p.samples, seed=p.seed, cv_folds=p.cv_folds, test_size=p.test_size,
     table2_dataset=p.table2_dataset, table2_hands=list(p.table2_hands), grids=dict(p.grids), log=log,
 )

@@ -66,6 +66,9 @@ class Trial:
         :data:`TILT_AXIS` through the object's centre of mass (0: no turn).
     nominal : bool
         The nominal draw (no pose noise): it never runs on through a collision.
+    run_on : bool
+        A noisy trial may run on through a collision (when the protocol's
+        ``run_on_collisions`` allows): off where no policy would score its final state.
     """
 
     palm_pos: np.ndarray
@@ -78,6 +81,7 @@ class Trial:
     friction: float = 0.5
     tilt: float = 0.0
     nominal: bool = False
+    run_on: bool = True
 
 
 #: World axis the palm turns about for a gravity tilt (horizontal: gravity, perpendicular to it,
@@ -117,7 +121,7 @@ class _Run:
         self.realised_q = np.asarray(trial.q_open, dtype=float)  # joint values at the lift's start
         # a noisy trial runs on through an approach/table collision: its final state is scored by the
         # outcome policy; run_failure is the first failure after that collision
-        self.run_on = bool(self.pr.run_on_collisions) and not trial.nominal
+        self.run_on = bool(self.pr.run_on_collisions) and trial.run_on and not trial.nominal
         self.run_failure: tuple[str, str] | None = None
 
     def running_on(self) -> bool:

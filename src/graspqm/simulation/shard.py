@@ -11,8 +11,13 @@ Draws (docs/simulation.md, "Perturbations"): a candidate is run one *round* at a
 round k being draw k in every feasible stable pose and weight variant; after at least
 ``samples`` rounds it stops as soon as its cluster has ``min_votes`` voting executions
 under the headline exclusion policy, or at ``max_draws`` rounds (with ``settle_fragile``
-also once it has a stable and an unstable vote: it is Fragile whatever follows). Whether round k runs
-depends on the candidate's own earlier rounds only, so sharding changes nothing.
+also once it has a stable and an unstable vote: it is Fragile whatever follows;
+:func:`graspqm.perturbations.enough_votes`). A noisy trial runs on through an approach or
+table collision (its final state is the ``outcome`` policy's vote) only in the rounds that
+policy still counts: once it has enough votes, the later rounds are drawn for the
+headline policy alone and a collision ends the trial (the labels count, per policy,
+the rounds up to where it had enough). Whether round k runs, and runs on, depends on
+the candidate's own earlier rounds only, so sharding changes nothing.
 """
 
 from __future__ import annotations
@@ -29,7 +34,8 @@ import pandas as pd
 
 from ..errors import InputError
 from ..io import read_parquet
-from ..perturbations import NOISE_COLUMNS, Perturbations, plan_trials
+from ..outcomes import RUN_ON_MODES
+from ..perturbations import NOISE_COLUMNS, Perturbations, enough_votes, plan_trials
 from .execute import Trial, execute
 from .protocol import Protocol, policy_outcome
 from .world import World
@@ -148,7 +154,7 @@ def run_shard(
     if len(mine) == 0:
         return empty_executions()
     rows = []
-    n_phys = 0
+    n_phys = n_cut = 0
     t_start = last_log = time.perf_counter()
 
     def row_of(c, tr, res):
@@ -167,9 +173,12 @@ def run_shard(
                     rows.append(row_of(c, tr, _infeasible(c)))
             if not any(feasible.values()):
                 continue
-            votes = stable = unstable = 0
+            stable = unstable = 0  # the headline policy's votes: when to stop drawing
+            o_stable = o_unstable = 0  # the outcome policy's: while to run noisy trials on through a collision
             for k in range(pert.draws_cap):
                 plan = plan_trials([c.grasp_id], pose_ids, mu, pert, seed, draws=[k])
+                # a round the outcome policy no longer counts (it had its votes before it) needs no run-on
+                run_on = not bool(enough_votes(pert, k, o_stable + o_unstable, o_stable, o_unstable))
                 for tr in plan.itertuples(index=False):
                     if not feasible[tr.stable_pose]:
                         continue
@@ -177,17 +186,20 @@ def run_shard(
                     trial = Trial(np.array([c.px, c.py, c.pz]), np.array([c.qx, c.qy, c.qz, c.qw]),
                                   float(c.standoff), np.asarray(c.q_open, dtype=float), int(tr.stable_pose),
                                   tr.weight_variant, noise, float(tr.friction), math.radians(tr.gravity_tilt_deg),
-                                  bool(tr.nominal))
+                                  bool(tr.nominal), run_on)
                     res = execute(world, trial, lift)
                     n_phys += 1
+                    n_cut += not run_on and res["failure_mode"] in RUN_ON_MODES and not tr.nominal
                     rows.append(row_of(c, tr, res))
                     vote = policy_outcome(res["outcome"], res["failure_mode"], res["final_outcome"], tr.nominal,
                                           exclusion_policy)
                     stable += vote == "stable"
                     unstable += vote == "unstable"
-                votes = stable + unstable
-                if k + 1 >= pert.samples and (votes >= pert.min_votes
-                                              or (pert.settle_fragile and stable and unstable)):
+                    o_vote = policy_outcome(res["outcome"], res["failure_mode"], res["final_outcome"], tr.nominal,
+                                            "outcome")
+                    o_stable += o_vote == "stable"
+                    o_unstable += o_vote == "unstable"
+                if enough_votes(pert, k + 1, stable + unstable, stable, unstable):
                     break  # enough votes, or (settle_fragile) Fragile whatever the next draws give
             now = time.perf_counter()
             if now - last_log >= 30.0 or ci + 1 == len(mine):
@@ -200,6 +212,8 @@ def run_shard(
     out = pd.DataFrame(rows)[list(EXECUTION_COLUMNS)].astype(_DTYPES)
     out = out.sort_values(["candidate", "trial"], kind="stable").reset_index(drop=True)
     counts = out["outcome"].value_counts().to_dict()
+    log.info("shard %d of %d: %d noisy trials stopped at their collision, not run on (the outcome policy had its "
+             "votes)", shard, n_shards, n_cut)
     log.info("shard %d of %d done: %s; %d physics steps in %.1f s of stepSimulation, %.1f s wall (overhead %.2f)",
              shard, n_shards, counts, n_steps, step_s, wall, wall / step_s if step_s > 0 else float("nan"))
     return out

@@ -7,6 +7,7 @@ import logging
 
 from ..io import read_parquet, write_parquet, write_text
 from ..labels import build_dataset
+from ..perturbations import Perturbations
 from ..sensitivity import label_sensitivity, sensitivity_markdown
 from ..tables import to_html_page
 
@@ -14,13 +15,19 @@ LOG = logging.getLogger(__name__)
 
 
 def run_build_dataset(executions_paths, metrics_paths, out_dataset, out_labels, out_excluded, *, log=None,
-                      policy: str = "paper", min_votes: int = 1, settle_fragile: bool = False):
-    """Workflow entry: ``results/datasets/{dataset}.parquet`` and its two summary tables."""
+                      policy: str = "paper", min_votes: int = 1, settle_fragile: bool = False,
+                      samples: int | None = None):
+    """Workflow entry: ``results/datasets/{dataset}.parquet`` and its two summary tables.
+
+    ``samples`` (the planned draws): each policy counts the rounds up to where it had enough votes
+    (:func:`graspqm.labels.voting_outcome`); ``None`` counts every round."""
     log = log or logging.getLogger(__name__)
     executions = [read_parquet(p) for p in executions_paths]
     metrics = [read_parquet(p) for p in metrics_paths]
+    rule = None if samples is None else Perturbations(samples=int(samples), min_votes=int(min_votes),
+                                                      settle_fragile=bool(settle_fragile))
     dataset, summary = build_dataset(executions, metrics, sources=[str(p) for p in executions_paths],
-                                     policy=policy, min_votes=min_votes, settle_fragile=settle_fragile)
+                                     policy=policy, min_votes=min_votes, settle_fragile=settle_fragile, rule=rule)
     n_exec = sum(len(e) for e in executions)
     log.info("policy %s: %d executions -> %d dataset rows (%d excluded or in short clusters)", policy, n_exec,
              len(dataset), n_exec - len(dataset))
@@ -41,12 +48,12 @@ def run_build_dataset(executions_paths, metrics_paths, out_dataset, out_labels, 
 
 
 def run_label_sensitivity(executions_paths, metrics_paths, out_csv, out_md, out_html=None, *, headline, min_votes,
-                          seed, settle_fragile=False,
+                          seed, settle_fragile=False, samples=None,
                           cv_folds, test_size, table2_dataset, table2_hands, grids=None, log=None):
     """Workflow entry: ``results/tables/label_sensitivity.{csv,md}``."""
     log = log or LOG
     table = label_sensitivity([read_parquet(p) for p in executions_paths], [read_parquet(p) for p in metrics_paths],
-                              headline=headline, min_votes=min_votes, settle_fragile=settle_fragile,
+                              headline=headline, min_votes=min_votes, settle_fragile=settle_fragile, samples=samples,
                               table2_dataset=table2_dataset,
                               table2_hands=table2_hands, seed=seed, cv_folds=cv_folds, test_size=test_size,
                               grids=grids)
