@@ -24,6 +24,7 @@ frame, applied after the translation; each component is drawn from N(0, sigma).
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
@@ -180,6 +181,29 @@ def trial_number(pose_index: int, variant_index: int, k: int, n_variants: int, p
     return (pose_index * n_variants + variant_index) * pert.draws_cap + k
 
 
+#: One row of the trial plan (:data:`PLAN_COLUMNS`), as :func:`trial_rows` gives it.
+PlannedTrial = namedtuple("PlannedTrial", PLAN_COLUMNS)
+
+
+def trial_rows(grasp_id: str, stable_poses: Sequence[int], variants: Mapping[str, float], pert: Perturbations,
+               seed: int, draws: Sequence[int]) -> list[PlannedTrial]:
+    """The trials of draws ``draws`` of one candidate, by pose, variant, draw: the rows of
+    :func:`plan_trials` without a DataFrame (the shard plans one round at a time, and
+    building a frame per round cost more than some physics phases)."""
+    rows = []
+    names = list(variants)
+    for pi, pose in enumerate(stable_poses):
+        pose = int(pose)
+        drawn = {k: draw_noise(grasp_id, pose, k, pert, seed) for k in draws}  # one stream per (pose, k): every variant
+        for vi, v in enumerate(names):
+            for k in draws:
+                noise, factor, nominal = drawn[k]
+                rows.append(PlannedTrial(grasp_id, trial_number(pi, vi, k, len(names), pert), pose, v, int(k),
+                                         float(pert.tilt_deg(k)), *(float(x) for x in noise),
+                                         float(variants[v]) * factor, nominal))
+    return rows
+
+
 def plan_trials(
     grasp_ids: Sequence[str],
     stable_poses: Sequence[int],
@@ -219,15 +243,7 @@ def plan_trials(
     if not names:
         raise InputError(None, "no weight variant to simulate", key="variants")
     ks = list(range(pert.samples)) if draws is None else [int(k) for k in draws]
-    rows = []
-    for gid in grasp_ids:
-        for pi, pose in enumerate(poses):
-            drawn = {k: draw_noise(gid, pose, k, pert, seed) for k in ks}  # one stream per (pose, k): every variant
-            for vi, v in enumerate(names):
-                for k in ks:
-                    noise, factor, nominal = drawn[k]
-                    rows.append((gid, trial_number(pi, vi, k, len(names), pert), pose, v, k,
-                                 float(pert.tilt_deg(k)), *noise, float(variants[v]) * factor, nominal))
+    rows = [row for gid in grasp_ids for row in trial_rows(gid, poses, variants, pert, seed, ks)]
     plan = pd.DataFrame(rows, columns=list(PLAN_COLUMNS))
     return plan.astype({"grasp_id": object, "weight_variant": object, "trial": np.int64, "stable_pose": np.int64,
                         "noise_draw": np.int64, "gravity_tilt_deg": np.float64, "friction": np.float64,

@@ -35,7 +35,7 @@ import pandas as pd
 from ..errors import InputError
 from ..io import read_parquet
 from ..outcomes import RUN_ON_MODES
-from ..perturbations import NOISE_COLUMNS, Perturbations, enough_votes, plan_trials
+from ..perturbations import NOISE_COLUMNS, Perturbations, enough_votes, trial_rows
 from .execute import Trial, execute
 from .protocol import Protocol, policy_outcome
 from .world import World
@@ -168,7 +168,7 @@ def run_shard(
         for ci, c in enumerate(mine.itertuples(index=False)):
             feasible = {pid: bool(f) for pid, f in zip(pose_ids, c.feasible)}
             # infeasible poses: the planned draws as excluded rows, no physics
-            for tr in plan_trials([c.grasp_id], pose_ids, mu, pert, seed).itertuples(index=False):
+            for tr in trial_rows(c.grasp_id, pose_ids, mu, pert, seed, range(pert.samples)):
                 if not feasible[tr.stable_pose]:
                     rows.append(row_of(c, tr, _infeasible(c)))
             if not any(feasible.values()):
@@ -176,10 +176,9 @@ def run_shard(
             stable = unstable = 0  # the headline policy's votes: when to stop drawing
             o_stable = o_unstable = 0  # the outcome policy's: while to run noisy trials on through a collision
             for k in range(pert.draws_cap):
-                plan = plan_trials([c.grasp_id], pose_ids, mu, pert, seed, draws=[k])
                 # a round the outcome policy no longer counts (it had its votes before it) needs no run-on
                 run_on = not bool(enough_votes(pert, k, o_stable + o_unstable, o_stable, o_unstable))
-                for tr in plan.itertuples(index=False):
+                for tr in trial_rows(c.grasp_id, pose_ids, mu, pert, seed, [k]):
                     if not feasible[tr.stable_pose]:
                         continue
                     noise = np.array([getattr(tr, n) for n in NOISE_COLUMNS])
