@@ -180,3 +180,17 @@ def test_sdh_fingertip_grasp_on_a_fixed_cylinder_keeps_its_contacts_through_the_
     assert cmp["same_links"].iloc[0], (res["realised_links"], list(row.contact_links))
     assert res["closing_shift_mm"] < 1.0  # 1000 kg: it does not move
     assert cmp["max_offset_mm"].iloc[0] < 5.0, cmp
+
+
+def test_a_touch_on_a_link_outside_the_contact_links_counts_for_its_contact_link_ancestor(cylinder):
+    # the Barrett's spread knuckles sit inside the palm with their tops flush with its face: the
+    # planner knows only the contact links, so the realised grasp records such a touch as the palm's
+    hand = load_hand(REPO / "config/hands/barrett/hand.yaml")
+    with World(cylinder, hand, Protocol(), ["light"]) as w:
+        palm = w.link_index["palm"]
+        assert w.grasp_link[w.link_index["bh_f1_knuckle"]] == palm
+        assert w.grasp_link[w.link_index["bh_f2_knuckle"]] == palm
+        for name in hand.contact_links:
+            assert w.grasp_link[w.link_index[name]] == w.link_index[name]
+        # a fingertip's touch is the fingertip's, not its proximal link's
+        assert w.grasp_link[w.link_index["bh_f3_dist"]] != w.link_index["bh_f3_prox"]

@@ -152,6 +152,7 @@ class World:
                              f"(root is {bh.root_link!r})", key="palm_link")
         self.link_index = dict(bh.link_index)
         self.link_name = {v: k for k, v in bh.link_index.items()}
+        self.grasp_link = self._grasp_links(h.contact_links)
         self.joint_ids = bh.joint_ids(h.joint_names, h.urdf_path)
         self.joint_of_link = {j: i for i, j in enumerate(self.joint_ids)}  # pybullet link index -> q index
         self.prismatic = np.array([t == "prismatic" for t in h.joint_types])
@@ -289,6 +290,27 @@ class World:
         p.resetBasePositionAndOrientation(self.hand, (100.0, 0.0, 100.0), (0, 0, 0, 1), physicsClientId=c)
         p.performCollisionDetection(physicsClientId=c)
 
+    def _grasp_links(self, contact_links) -> dict[int, int]:
+        """Hand link index -> the link a touch on it is recorded as in the realised grasp.
+
+        A contact link is itself; any other link is its nearest ancestor among the contact
+        links (the Barrett's spread knuckles sit in the palm, their tops flush with its face:
+        a touch there is the palm's, as the planner, which knows only the contact links,
+        sees it); a link with no contact-link ancestor stays itself.
+        """
+        c = self.client
+        parent = {-1: None}
+        for j in range(p.getNumJoints(self.hand, physicsClientId=c)):
+            parent[j] = p.getJointInfo(self.hand, j, physicsClientId=c)[16]
+        named = {self.link_index[n] for n in contact_links if n in self.link_index}
+        out = {}
+        for li in parent:
+            a = li
+            while a is not None and a not in named:
+                a = parent[a]
+            out[li] = li if a is None else a
+        return out
+
     def _hand_friction(self) -> None:
         for li in self.hand_links:
             # friction combines by product in Bullet: 1 on the hand makes finger-object = the object's friction
@@ -367,7 +389,8 @@ class World:
         Returns
         -------
         links : list of str
-            The hand links touching the object, in link-index order.
+            The hand links touching the object, in link-index order; a touch on a link that is
+            not a contact link counts for its nearest contact-link ancestor (:meth:`_grasp_links`).
         points : (n, 3) float
             Per link, its contact points on the object averaged with their normal forces as
             weights (m, object frame).
@@ -383,7 +406,7 @@ class World:
         for pt in p.getContactPoints(bodyA=self.body, bodyB=self.hand, physicsClientId=c):
             # bodyA = object: positionOnA lies on the object; contactNormalOnB points from the hand into the object
             w = max(float(pt[9]), 1e-9)
-            a = acc.setdefault(pt[4], [np.zeros(3), np.zeros(3), 0.0])
+            a = acc.setdefault(self.grasp_link[pt[4]], [np.zeros(3), np.zeros(3), 0.0])
             a[0] += w * np.asarray(pt[5])
             a[1] += w * np.asarray(pt[7])
             a[2] += w
