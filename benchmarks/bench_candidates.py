@@ -44,7 +44,7 @@ def _object(name: str):
 
 
 def bench(hand_name: str, obj_name: str, n: int, seed: int, sidecar: Path | None, max_attempts: int | None):
-    from graspqm.candidates import sample_candidates
+    from graspqm.planning.candidates import sample_candidates
     from graspqm.hands import load_hand
 
     hand = load_hand(sidecar or ROOT / "config" / "hands" / hand_name / "hand.yaml")

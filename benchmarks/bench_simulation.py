@@ -45,8 +45,8 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
-from graspqm.candidates import sample_candidates  # noqa: E402
-from graspqm.candidates import SamplerParams  # noqa: E402
+from graspqm.planning.candidates import sample_candidates  # noqa: E402
+from graspqm.planning.sampler_params import SamplerParams  # noqa: E402
 from graspqm.configcheck import config_path  # noqa: E402
 from graspqm.hands import load_hand  # noqa: E402
 from graspqm.labels import cluster_votes, label_clusters  # noqa: E402

@@ -76,7 +76,7 @@ object_prep:
     preprocess_resolution: 30
     max_part_vertices: 64   # at most this many vertices per coacd part (0: no cap)
 
-candidates:                 # graspqm.candidates; mm where it says so
+candidates:                 # graspqm.planning.candidates; mm where it says so
   n_accepted: 250           # accepted candidates per hand x object (hands may override)
   max_attempts: 6000        # give up after this many attempts (the shortfall is logged)
   surface_fraction: 0.5     # share of approach lines through surface samples (rest: sphere of directions)

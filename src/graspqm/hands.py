@@ -23,10 +23,10 @@ from typing import Any
 
 import numpy as np
 
-from .closing_rule import make_rule
 from .errors import InputError
-from .families import FAMILIES
 from .io import read_yaml
+from .planning.closing_rule import make_rule
+from .planning.families import FAMILIES
 from .urdf import MOVABLE, Joint, ancestors, parse_urdf
 
 log = logging.getLogger(__name__)

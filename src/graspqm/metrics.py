@@ -20,8 +20,8 @@ import pandas as pd
 from scipy.spatial import ConvexHull, QhullError
 
 from .errors import InputError
-from .families import FAMILIES
 from .kinematics import point_jacobian
+from .planning.families import FAMILIES
 
 log = logging.getLogger(__name__)
 

@@ -17,13 +17,13 @@ from typing import Any, Mapping
 import numpy as np
 import pandas as pd
 
-from .candidates import sample_candidates
 from .errors import InputError
 from .hands import load_hand
 from .io import read_parquet
 from .metrics import candidate_metrics
 from .objects import load_object
-from .sampler_params import SamplerParams
+from .planning.candidates import sample_candidates
+from .planning.sampler_params import SamplerParams
 from .stages.objects import run_prepare_object
 from .thresholds import normalise
 from .tracking import load_model

@@ -1,4 +1,4 @@
-"""graspqm.candidates: contacts on the surface, no penetration, feasibility, determinism.
+"""graspqm.planning.candidates: contacts on the surface, no penetration, feasibility, determinism.
 
 The checks of accepted candidates are independent of the planner's own collision
 code: trimesh's signed distance for penetration and closest point for the contacts,
@@ -16,13 +16,13 @@ import pytest
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from graspqm.candidates import REASONS, CandidateSampler, fibonacci_sphere, palm_rotations, sample_candidates
+from graspqm.planning.candidates import REASONS, CandidateSampler, fibonacci_sphere, palm_rotations, sample_candidates
 from graspqm.convex import convex_parts_text
 from graspqm.hands import load_hand
 from graspqm.io import write_json, write_text
 from graspqm.kinematics import fk
 from graspqm.objects import ObjectModel, load_mesh, obj_text, prepare_object
-from graspqm.sampler_params import SamplerParams
+from graspqm.planning.sampler_params import SamplerParams
 from graspqm.stages.candidates import run_sample_candidates
 from graspqm.transforms import inverse_pose
 
@@ -218,7 +218,7 @@ def test_feasible_poses_clear_the_table_and_infeasible_ones_do_not(runs):
 
 
 def test_chunks_follow_the_acceptance_and_never_pass_max_attempts(hands):
-    from graspqm.candidates import CHUNK, CHUNK_RANGE, _chunk_size
+    from graspqm.planning.candidates import CHUNK, CHUNK_RANGE, _chunk_size
 
     lo, hi = CHUNK_RANGE
     assert _chunk_size(300, 0, 0) == CHUNK
@@ -353,7 +353,7 @@ def test_the_kdop_windows_and_hull_answers_find_the_same_first_touch(hands, hand
     """The approach's shortcuts (start where the first k-DOP meets the object's, measure a
     link only inside its window, the hull's answers) find the first touch the plain
     search finds (from travel 0, every link's box, then the mesh), to the touch tolerance."""
-    from graspqm.families import draw_precision
+    from graspqm.planning.families import draw_precision
     from graspqm.rng import stream
 
     sampler = CandidateSampler(hands[hand_name], _standin(obj_name), SamplerParams())

@@ -1,4 +1,4 @@
-"""graspqm.closing: each strategy's stopping rule, checked on hand-placed objects."""
+"""graspqm.planning.closing: each strategy's stopping rule, checked on hand-placed objects."""
 
 from __future__ import annotations
 
@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 import trimesh
 
-from graspqm.candidates import CandidateSampler
-from graspqm.closing import make_strategy
-from graspqm.closing_rule import Breakaway, ParallelJaw, TactileStop
+from graspqm.planning.candidates import CandidateSampler
+from graspqm.planning.closing import make_strategy
+from graspqm.planning.closing_rule import Breakaway, ParallelJaw, TactileStop
 from graspqm.errors import InputError
 from graspqm.geometry import hand_geometry
 from graspqm.hands import load_hand
 from graspqm.kinematics import fk
 from graspqm.objects import ObjectModel, prepare_object
-from graspqm.sampler_params import SamplerParams
+from graspqm.planning.sampler_params import SamplerParams
 from graspqm.transforms import inverse_pose
 from graspqm.simulation.controller import make_controller
 

@@ -1,4 +1,4 @@
-"""Grasp families (graspqm.families): the pair test, the opposition of the open hand, the rolls and the
+"""Grasp families (graspqm.planning.families): the pair test, the opposition of the open hand, the rolls and the
 free half-space, checked by hand; and what each family's candidates are (docs/candidates.md)."""
 
 from __future__ import annotations
@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 import trimesh
 
-from graspqm.candidates import CandidateSampler, sample_candidates
+from graspqm.planning.candidates import CandidateSampler, sample_candidates
 from graspqm.errors import InputError
-from graspqm.families import FAMILIES, aligning_roll, antipodal_pairs, free_directions, opposition, palm_rotations
+from graspqm.planning.families import FAMILIES, aligning_roll, antipodal_pairs, free_directions, opposition, palm_rotations
 from graspqm.hands import load_hand
 from graspqm.objects import ObjectModel, load_mesh, prepare_object
 from graspqm.realised import antipodal_angle
-from graspqm.sampler_params import SamplerParams
+from graspqm.planning.sampler_params import SamplerParams
 
 ROOT = Path(__file__).resolve().parents[2]
 HANDS = ROOT / "config" / "hands"

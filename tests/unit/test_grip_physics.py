@@ -16,7 +16,7 @@ import trimesh
 import yaml
 from scipy.spatial.transform import Rotation
 
-from graspqm.candidates import sample_candidates
+from graspqm.planning.candidates import sample_candidates
 from graspqm.hands import load_hand
 from graspqm.objects import load_object
 from graspqm.realised import compare_to_plan

@@ -142,7 +142,7 @@ properties:
   candidates:
     type: object
     default: {}
-    description: Candidate sampling and kinematic closing (graspqm.candidates.SamplerParams).
+    description: Candidate sampling and kinematic closing (graspqm.planning.sampler_params.SamplerParams).
     additionalProperties: false
     properties:
       n_accepted: {type: integer, minimum: 1, default: 100, description: "Accepted candidates wanted per hand x object."}

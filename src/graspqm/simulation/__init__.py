@@ -1,7 +1,7 @@
 """Physics executions of candidate grasps in pybullet (issue 5).
 
 - :mod:`.protocol`: the protocol's parameters (:class:`Protocol`), outcomes, failure modes;
-- :mod:`.closing`: the physics closing controller, following the hand's closing rule (:mod:`graspqm.closing_rule`);
+- :mod:`.controller`: the physics closing controller, following the hand's closing rule (:mod:`graspqm.planning.closing_rule`);
 - :mod:`.world`: the pybullet world of a shard (table, object, floating hand);
 - :mod:`.execute`: one execution (:func:`execute`);
 - :mod:`.shard`: a shard of executions (:func:`run_shard`) and the gather (:func:`gather`).

@@ -1,7 +1,7 @@
 """The physics controller: closes the hand in pybullet by the hand's closing rule.
 
 The rule (which joints move, which stop when a link touches, how each joint holds
-once the hand has closed) is :mod:`graspqm.closing_rule`, the one the kinematic
+once the hand has closed) is :mod:`graspqm.planning.closing_rule`, the one the kinematic
 planner follows too. This controller feeds it what the physics sees:
 
 - a link *touches* when pybullet's closest distance between it and the object is at
@@ -34,8 +34,8 @@ import numpy as np
 
 from dataclasses import dataclass
 
-from ..closing import TOUCH_TOL
-from ..closing_rule import ClosingRule, make_rule
+from ..planning.closing import TOUCH_TOL
+from ..planning.closing_rule import ClosingRule, make_rule
 
 
 @dataclass

@@ -8,7 +8,7 @@ Steps (``docs/simulation.md`` gives every threshold and why):
    at ``q_open``; approach along the approach axis (``approach_collision`` when the
    hand touches the object before the last few millimetres or moves it;
    ``table_collision`` when it touches the table);
-3. close by the hand's closing rule (:mod:`graspqm.closing_rule`, the planner's too)
+3. close by the hand's closing rule (:mod:`graspqm.planning.closing_rule`, the planner's too)
    until every finger has stopped (touch, stall, limit, or the timeout);
    ``dropped_while_closing`` when the object topples meanwhile;
 4. hold as the hand holds (locked joints keep their angle, gripping joints press with

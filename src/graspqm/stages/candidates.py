@@ -8,11 +8,11 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..candidates import sample_candidates
 from ..hands import load_hand
 from ..io import write_parquet
 from ..objects import load_object
-from ..sampler_params import SamplerParams
+from ..planning.candidates import sample_candidates
+from ..planning.sampler_params import SamplerParams
 
 LOG = logging.getLogger(__name__)
 

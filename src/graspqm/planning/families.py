@@ -2,7 +2,7 @@
 
 Three families, each one sampler behind the same interface (``draw_<family>(rng, ctx, n) -> Draw``),
 mixed per hand by their shares (sidecar ``families``, config ``candidates.families``); the planner in
-:mod:`graspqm.candidates` treats every draw the same way afterwards (approach, closing, contacts,
+:mod:`graspqm.planning.candidates` treats every draw the same way afterwards (approach, closing, contacts,
 feasibility). docs/candidates.md, "Grasp families", describes them:
 
 - ``power``: the line aims at the centre of mass, the hand opens wide (the sidecar's
@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .collision import fibonacci_sphere
+from ..collision import fibonacci_sphere
 
 FAMILIES = ("power", "precision", "antipodal")
 
@@ -132,7 +132,7 @@ class DrawContext:
     com: np.ndarray
     rho: float
     ups: np.ndarray  # (poses, 3): each stable pose's table normal in the object frame
-    params: object  # graspqm.sampler_params.SamplerParams
+    params: object  # graspqm.planning.sampler_params.SamplerParams
     pre_combos: np.ndarray  # (k, n_pre), aperture last
     hand_axis: np.ndarray  # (3,) approach axis, palm frame
     opposition: Opposition  # of each row of pre_combos

@@ -1,6 +1,6 @@
 """Table clearance of a candidate: whether the hand clears the table in each stable pose of the object.
 
-:class:`FeasibilityMixin` is part of :class:`graspqm.candidates.CandidateSampler`: the
+:class:`FeasibilityMixin` is part of :class:`graspqm.planning.candidates.CandidateSampler`: the
 feasibility of a grasp (``feasible`` of the candidates table), at the pre-grasp, along the
 approach and at the grasp, and the cap on the approach travel that the
 ``require_feasible`` check applies before the approach.
@@ -10,12 +10,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..kinematics import fk
 from .families import Draw
-from .kinematics import fk
 
 
 class FeasibilityMixin:
-    """The table-clearance part of :class:`graspqm.candidates.CandidateSampler`."""
+    """The table-clearance part of :class:`graspqm.planning.candidates.CandidateSampler`."""
 
     def _palm_front(self) -> float:
         """Where the approach axis leaves the palm link, along the axis (m; palm frame).

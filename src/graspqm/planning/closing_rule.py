@@ -3,10 +3,14 @@
 A hand's controller decides which joints move while the hand closes and what each
 joint does once the hand has closed. That decision is written here once, per
 strategy named in the hand's sidecar (``closing.strategy``), and both closers follow
-it: the kinematic planner (:mod:`graspqm.closing`, links touching a fixed object
+it: the kinematic planner (:mod:`graspqm.planning.closing`, links touching a fixed object
 within a tolerance) and the physics controller (:mod:`graspqm.simulation.controller`,
 links touching a movable object in pybullet). ``docs/simulation.md`` ("One closing
 rule") says where the two can still differ and how far they do.
+
+The module sits in :mod:`graspqm.planning` beside the planner's closing, but it is not
+the planner's alone: the physics controller (:mod:`graspqm.simulation.controller`) and
+the hand model (:mod:`graspqm.hands`, checking a sidecar's strategy) import it too.
 
 The rule, per finger (joints and links base -> tip):
 
@@ -46,7 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 
 #: A finger joint's hold once the hand has closed.
 HOLD_MODES = ("lock", "grip")

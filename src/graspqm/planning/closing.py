@@ -1,7 +1,7 @@
 """Kinematic closing of a hand's fingers onto a fixed object.
 
 Which joints move, and which stop when a link touches, is the hand's closing rule
-(:mod:`graspqm.closing_rule`, chosen by the sidecar's ``closing.strategy``): the same
+(:mod:`graspqm.planning.closing_rule`, chosen by the sidecar's ``closing.strategy``): the same
 rule the physics controller follows (:mod:`graspqm.simulation.controller`). Here a link
 touches when it comes within ``tol`` of the object, which never moves.
 
@@ -13,7 +13,7 @@ radius), advancing by d / L cannot reach the object. A few such steps bring each
 within ``tol`` (0.5 mm by default), which counts as touching. Joint limits cap a step.
 The hand never penetrates the object, and a finger never tunnels through a thin wall.
 Finger-finger collisions do not stop a finger (the object is what stops it); the planner
-rejects a closed hand whose fingers overlap (graspqm.candidates, ``self_collision``).
+rejects a closed hand whose fingers overlap (graspqm.planning.candidates, ``self_collision``).
 
 Before closing, :meth:`ClosingStrategy.reachable` says which finger links could touch
 the object at all: every joint moves monotonically from its open value toward one
@@ -33,10 +33,10 @@ import fcl
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
+from ..collision import ObjectCollider
+from ..geometry import LinkGeometry, bvh
+from ..kinematics import fk
 from .closing_rule import ClosingRule, ancestor_joints, make_rule
-from .collision import ObjectCollider
-from .geometry import LinkGeometry, bvh
-from .kinematics import fk
 
 #: Links within this distance (m) of the object count as touching and stop closing.
 TOUCH_TOL = 5e-4

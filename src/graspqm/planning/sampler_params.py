@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..errors import InputError
 from .closing import TOUCH_TOL
-from .errors import InputError
 
 
 @dataclass(frozen=True)
@@ -28,7 +28,7 @@ class SamplerParams:
         Precision family: after the first touch the hand backs off uniformly in
         [backoff_min, backoff_max] (m), so its fingertips, not its palm, make the grasp.
     families : dict of str to float, optional
-        Share of attempts per grasp family (:data:`graspqm.families.FAMILIES`); None: the
+        Share of attempts per grasp family (:data:`graspqm.planning.families.FAMILIES`); None: the
         hand's own (sidecar ``families``).
     power_offset : float
         Power lines pass the centre of mass at up to this fraction of rho, sideways.

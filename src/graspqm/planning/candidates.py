@@ -2,7 +2,7 @@
 
 For one hand x object, :func:`sample_candidates` draws approach lines, moves the open
 hand in along each line until it is about to touch the object, backs off a random
-little, closes the fingers (:mod:`graspqm.closing`), reads the contacts off the
+little, closes the fingers (:mod:`graspqm.planning.closing`), reads the contacts off the
 object's surface and keeps the candidate when it has at least two contacts, no link
 penetrates the object and no two fingers overlap. It also records, per stable pose of the object, whether
 the hand clears the table along the approach and at the grasp (``feasible``).
@@ -28,22 +28,22 @@ import numpy as np
 import pandas as pd
 from scipy.spatial.transform import Rotation
 
+from ..collision import ObjectCollider, fibonacci_sphere, penetration_depth
+from ..errors import InputError
+from ..geometry import hand_geometry
+from ..hands import check_families
+from ..kinematics import fk
+from ..rng import stream
+from ..transforms import inverse_pose, pose_matrix
 from .approach import ApproachMixin
 from .closing import make_strategy
-from .collision import ObjectCollider, fibonacci_sphere, penetration_depth
-from .errors import InputError
-from .feasibility import FeasibilityMixin
 from .families import FAMILIES, Draw, DrawContext, Opposition, opposition, palm_rotations, sample_surface
 from .families import draw as draw_attempts
 from .families import draw_families
-from .geometry import hand_geometry
-from .hands import check_families
-from .kinematics import fk
-from .rng import stream
+from .feasibility import FeasibilityMixin
 from .sampler_params import SamplerParams
-from .transforms import inverse_pose, pose_matrix
 
-LOG = logging.getLogger("graspqm.candidates")
+LOG = logging.getLogger("graspqm.planning.candidates")
 
 #: Name of the pre-grasp aperture among the preshape draws (see HandModel.apertures).
 APERTURE = "aperture"
@@ -199,7 +199,7 @@ class CandidateSampler(ApproachMixin, FeasibilityMixin):
         return combos[keep], Opposition(opp.axis[keep], opp.gap[keep], opp.pad[keep])
 
     def _opposition(self, combos: np.ndarray) -> Opposition:
-        """Each preshape combination's :class:`graspqm.families.Opposition` (fingertip links, open hand)."""
+        """Each preshape combination's :class:`graspqm.planning.families.Opposition` (fingertip links, open hand)."""
         q0 = self.q_open(combos)
         frames = fk(self.hand, q0)
         # a little closed: every close DOF 5 % of its travel on

@@ -1,6 +1,6 @@
 """The approach of the candidate sampler: where each attempt's line starts, and how far the open hand moves in.
 
-:class:`ApproachMixin` is part of :class:`graspqm.candidates.CandidateSampler` (its
+:class:`ApproachMixin` is part of :class:`graspqm.planning.candidates.CandidateSampler` (its
 attributes: ``hand``, ``params``, ``geometry``, ``links``, ``collider``, ``axis``, ``com``,
 ``rho`` and the k-DOP groups of the hull vertices): the open hand moves in along the line
 by conservative advancement, within the travel windows the k-DOPs allow.
@@ -12,14 +12,14 @@ import math
 
 import numpy as np
 
+from ..collision import kdop_sweep
+from ..transforms import pose_matrix
 from .closing import GUARD
-from .collision import kdop_sweep
 from .families import Draw
-from .transforms import pose_matrix
 
 
 class ApproachMixin:
-    """The approach part of :class:`graspqm.candidates.CandidateSampler`."""
+    """The approach part of :class:`graspqm.planning.candidates.CandidateSampler`."""
 
     def _vertices(self, frames: dict, outer: bool = False) -> np.ndarray:
         """Hand hull vertices (b, v, 3) in the palm frame; with ``outer`` the links'
