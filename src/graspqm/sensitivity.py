@@ -20,7 +20,7 @@ import pandas as pd
 
 from .labels import CATEGORIES, build_dataset
 from .perturbations import Perturbations
-from .models import DEFAULT_GRIDS, ExperimentSpec, InsufficientData, run_experiment
+from .learning.models import DEFAULT_GRIDS, ExperimentSpec, InsufficientData, run_experiment
 from .tables import markdown_table
 
 LOG = logging.getLogger(__name__)

@@ -7,7 +7,7 @@ Layout
   :func:`init_store` creates the database and the experiment, once, from one
   workflow rule: parallel first-time creation of a SQLite store races.
 - One live parent run per experiment key (dataset, label scheme, feature set,
-  classifier, split: :attr:`graspqm.models.ExperimentSpec.name`, tag ``graspqm.key``),
+  classifier, split: :attr:`graspqm.learning.models.ExperimentSpec.name`, tag ``graspqm.key``),
   named :func:`run_name` (``classifier · labels · features · split · dataset``), with
   params, metrics, tags, the training dataset (``mlflow.log_input``), artifacts
   (``cv_results.csv``, ``confusion_matrix.csv``/``.png``, and for
@@ -40,7 +40,7 @@ import pandas as pd
 
 from . import __version__
 from .errors import InputError
-from .models import ExperimentResult, ExperimentSpec, run_experiment
+from .learning.models import ExperimentResult, ExperimentSpec
 
 log = logging.getLogger(__name__)
 
@@ -457,40 +457,8 @@ def load_model(uri_or_path: str | os.PathLike, tracking_uri: str | None = None) 
     return mlflow.sklearn.load_model(text)
 
 
-def select_and_log(dataset: pd.DataFrame, specs: Sequence[ExperimentSpec], context: RunContext, *, seed: int,
-                   cv_folds: int = 5, test_size: float = 0.2, mlflow_dataset=None, **kwargs) -> pd.DataFrame:
-    """Run and log every spec of one workflow job; return its rows of the results frame.
-
-    Parameters
-    ----------
-    dataset : DataFrame
-        The dataset the specs name.
-    specs : sequence of ExperimentSpec
-        Usually one job's: :func:`graspqm.models.group_specs`.
-    context : RunContext
-    mlflow_dataset : mlflow.data.Dataset, optional
-        ``dataset`` as :func:`training_dataset` made it (made here when not given).
-    seed, cv_folds, test_size, **kwargs
-        Passed to :func:`graspqm.models.run_experiment`.
-
-    Returns
-    -------
-    DataFrame
-        :meth:`ExperimentResult.summary` per spec, plus ``run_id`` and ``model_uri``.
-    """
-    rows = []
-    for spec in specs:
-        result = run_experiment(dataset, spec, seed=seed, cv_folds=cv_folds, test_size=test_size, **kwargs)
-        if mlflow_dataset is None:
-            mlflow_dataset = training_dataset(dataset, spec.dataset, context.dataset_source)
-        run_id = log_experiment(result, spec, context, dataset=mlflow_dataset)
-        rows.append({**result.summary(), "run_id": run_id, "model_uri": _model_uri(context.uri, run_id),
-                     # true labels as rows; kept in the results table for the report's figures
-                     "confusion": result.confusion.to_json(orient="split")})
-    return pd.DataFrame(rows)
-
-
-def _model_uri(uri: str, run_id: str) -> str:
+def logged_model_uri(uri: str, run_id: str) -> str:
+    """The URI of the model logged by the run ``run_id`` (its tag ``graspqm.model_uri``; "" if none)."""
     from mlflow.tracking import MlflowClient
 
     return MlflowClient(tracking_uri=uri).get_run(run_id).data.tags.get(MODEL_URI_TAG, "")

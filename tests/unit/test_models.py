@@ -9,7 +9,7 @@ from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 
 from graspqm.errors import InputError
-from graspqm.models import (
+from graspqm.learning.models import (
     LABEL_SCHEMES,
     ExperimentSpec,
     group_specs,
@@ -18,7 +18,7 @@ from graspqm.models import (
     select_labels,
     study_specs,
 )
-from graspqm.splits import grouped_folds, grouped_split, random_split
+from graspqm.learning.splits import grouped_folds, grouped_split, random_split
 
 SMALL = {"knn": {"n_neighbors": [5, 25]}, "tree": {"max_depth": [3, 6]}, "logistic": {"C": [1.0]},
          "svm": {"C": [1.0]}}

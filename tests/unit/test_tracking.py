@@ -10,7 +10,8 @@ import pytest
 from mlflow.tracking import MlflowClient
 
 from graspqm.errors import InputError
-from graspqm.models import ExperimentSpec, run_experiment
+from graspqm.learning.models import ExperimentSpec, run_experiment
+from graspqm.stages.models import select_and_log
 from graspqm.tracking import (
     LIVE_FILTER,
     MODEL_URI_TAG,
@@ -22,7 +23,6 @@ from graspqm.tracking import (
     model_name,
     run_name,
     run_params,
-    select_and_log,
     tracking_uri,
 )
 

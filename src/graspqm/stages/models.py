@@ -1,17 +1,22 @@
-"""The models stages (``workflow/rules/models.smk``): the MLflow store, one model-selection job, the tables."""
+"""The models stages (``workflow/rules/models.smk``): the MLflow store, one model-selection job, the tables.
+
+A model-selection job runs each experiment (:func:`graspqm.learning.models.run_experiment`) and logs it
+(:func:`graspqm.tracking.log_experiment`): :func:`select_and_log`, the one place the two meet.
+"""
 
 from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import pandas as pd
 
 from ..io import read_parquet, write_json, write_parquet
-from ..models import ExperimentSpec, InsufficientData
+from ..learning.models import ExperimentSpec, InsufficientData, run_experiment
 from ..tables import write_all_tables, write_confusions
-from ..tracking import RunContext, init_store, select_and_log, training_dataset
+from ..tracking import RunContext, init_store, log_experiment, logged_model_uri, training_dataset
 
 
 def run_init_mlflow(uri, experiment, artifacts, out_json, *, log=None) -> str:
@@ -59,6 +64,39 @@ def run_select_models(dataset_path, specs, out_results, *, tracking_uri, experim
     log.info("%d experiments run, %d skipped for too little data", len(specs) - skipped, skipped)
     write_parquet(out, out_results)
     return out
+
+
+def select_and_log(dataset: pd.DataFrame, specs: Sequence[ExperimentSpec], context: RunContext, *, seed: int,
+                   cv_folds: int = 5, test_size: float = 0.2, mlflow_dataset=None, **kwargs) -> pd.DataFrame:
+    """Run and log every spec of one workflow job; return its rows of the results frame.
+
+    Parameters
+    ----------
+    dataset : DataFrame
+        The dataset the specs name.
+    specs : sequence of ExperimentSpec
+        Usually one job's: :func:`graspqm.learning.models.group_specs`.
+    context : RunContext
+    mlflow_dataset : mlflow.data.Dataset, optional
+        ``dataset`` as :func:`graspqm.tracking.training_dataset` made it (made here when not given).
+    seed, cv_folds, test_size, **kwargs
+        Passed to :func:`graspqm.learning.models.run_experiment`.
+
+    Returns
+    -------
+    DataFrame
+        :meth:`ExperimentResult.summary` per spec, plus ``run_id`` and ``model_uri``.
+    """
+    rows = []
+    for spec in specs:
+        result = run_experiment(dataset, spec, seed=seed, cv_folds=cv_folds, test_size=test_size, **kwargs)
+        if mlflow_dataset is None:
+            mlflow_dataset = training_dataset(dataset, spec.dataset, context.dataset_source)
+        run_id = log_experiment(result, spec, context, dataset=mlflow_dataset)
+        rows.append({**result.summary(), "run_id": run_id, "model_uri": logged_model_uri(context.uri, run_id),
+                     # true labels as rows; kept in the results table for the report's figures
+                     "confusion": result.confusion.to_json(orient="split")})
+    return pd.DataFrame(rows)
 
 
 def run_make_tables(results_paths, out_dir, *, table1_dataset=None, table2_dataset=None, log=None):

@@ -2,7 +2,7 @@
 
 Every execution of one candidate shares its features, so only the grouped splits keep the
 test rows unseen; the random ones are the paper's setting, run to show how much they leak
-(:mod:`graspqm.models`, "Splits").
+(:mod:`graspqm.learning.models`, "Splits").
 """
 
 from __future__ import annotations
@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 from sklearn.model_selection import StratifiedGroupKFold, StratifiedKFold, train_test_split
 
-from .errors import InputError
+from ..errors import InputError
 
 
 def _labels(df: pd.DataFrame, label) -> np.ndarray:

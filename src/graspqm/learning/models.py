@@ -1,4 +1,4 @@
-"""Model selection: label schemes, classifiers, grid search, evaluation (splits and folds: :mod:`graspqm.splits`).
+"""Model selection: label schemes, classifiers, grid search, evaluation (splits and folds: :mod:`graspqm.learning.splits`).
 
 Every experiment is a scikit-learn :class:`~sklearn.pipeline.Pipeline` (scaling
 inside, so no statistic of the test rows reaches training) tuned by
@@ -58,8 +58,8 @@ from sklearn.svm import SVC
 from sklearn.tree import DecisionTreeClassifier
 from threadpoolctl import threadpool_limits
 
-from .errors import InputError
-from .labels import EXTRAS, SEVEN, SEVEN_NORM
+from ..errors import InputError
+from ..labels import EXTRAS, SEVEN, SEVEN_NORM
 from .splits import grouped_folds, grouped_split, random_folds, random_split
 
 log = logging.getLogger(__name__)
