@@ -6,7 +6,7 @@ with object friction mu = 0.5 (the hand's is 1: Bullet multiplies them), and lif
 ``m_max = 2 mu F / g``; each mass runs with the approach fully stepped
 (``approach_clearance_mm`` 0), with its clear part skipped (3 mm, the default), and
 fully stepped with the grasp moved by 1 um (the chaos baseline). The unit test
-(tests/unit/test_grip_physics.py) pins a mass well inside the band that holds in
+(tests/unit/simulation/test_grip_physics.py) pins a mass well inside the band that holds in
 every run and one 20 % above the limit.
 
 Usage::

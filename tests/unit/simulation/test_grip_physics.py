@@ -16,15 +16,14 @@ import trimesh
 import yaml
 from scipy.spatial.transform import Rotation
 
-from graspqm.planning.candidates import sample_candidates
-from graspqm.hands import load_hand
+from graspqm.hands import joint_caps, load_hand
 from graspqm.objects import load_object
+from graspqm.planning.candidates import sample_candidates
 from graspqm.realised import compare_to_plan
 from graspqm.simulation import Protocol, Trial, World, execute
 from graspqm.stages.objects import run_prepare_object
-from graspqm.hands import joint_caps
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 G = 9.81
 MU = 0.5            # object friction; the hand's is 1 and Bullet multiplies them
 GRIP_SCALE = 0.1    # the jaw's 70 N scaled to 7 N per pad

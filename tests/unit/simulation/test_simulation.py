@@ -33,7 +33,7 @@ from graspqm.simulation import (
 from graspqm.simulation.shard import TIMING_COLUMNS
 from graspqm.stages.objects import run_prepare_object
 
-REPO = Path(__file__).resolve().parents[2]
+REPO = Path(__file__).resolve().parents[3]
 SIDE = 0.05  # m, the box's edge
 LIGHT, HEAVY = 0.1, 2.0  # kg
 #: short lift and hold: enough to tell held from dropped

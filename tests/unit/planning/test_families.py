@@ -11,15 +11,15 @@ import numpy as np
 import pytest
 import trimesh
 
-from graspqm.planning.candidates import CandidateSampler, sample_candidates
 from graspqm.errors import InputError
-from graspqm.planning.families import FAMILIES, aligning_roll, antipodal_pairs, free_directions, opposition, palm_rotations
 from graspqm.hands import load_hand
 from graspqm.objects import ObjectModel, load_mesh, prepare_object
-from graspqm.realised import antipodal_angle
+from graspqm.planning.candidates import CandidateSampler, sample_candidates
+from graspqm.planning.families import FAMILIES, aligning_roll, antipodal_pairs, free_directions, opposition, palm_rotations
 from graspqm.planning.sampler_params import SamplerParams
+from graspqm.realised import antipodal_angle
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 HANDS = ROOT / "config" / "hands"
 
 

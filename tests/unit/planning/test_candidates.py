@@ -16,17 +16,17 @@ import pytest
 import trimesh
 from scipy.spatial.transform import Rotation
 
-from graspqm.planning.candidates import REASONS, CandidateSampler, fibonacci_sphere, palm_rotations, sample_candidates
 from graspqm.convex import convex_parts_text
 from graspqm.hands import load_hand
 from graspqm.io import write_json, write_text
 from graspqm.kinematics import fk
 from graspqm.objects import ObjectModel, load_mesh, obj_text, prepare_object
+from graspqm.planning.candidates import REASONS, CandidateSampler, fibonacci_sphere, palm_rotations, sample_candidates
 from graspqm.planning.sampler_params import SamplerParams
 from graspqm.stages.candidates import run_sample_candidates
 from graspqm.transforms import inverse_pose
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 HANDS = ROOT / "config" / "hands"
 OBJECTS = ROOT / "resources" / "objects"
 

@@ -9,19 +9,19 @@ import numpy as np
 import pytest
 import trimesh
 
-from graspqm.planning.candidates import CandidateSampler
-from graspqm.planning.closing import make_strategy
-from graspqm.planning.closing_rule import Breakaway, ParallelJaw, TactileStop
 from graspqm.errors import InputError
 from graspqm.geometry import hand_geometry
 from graspqm.hands import load_hand
 from graspqm.kinematics import fk
 from graspqm.objects import ObjectModel, prepare_object
+from graspqm.planning.candidates import CandidateSampler
+from graspqm.planning.closing import make_strategy
+from graspqm.planning.closing_rule import Breakaway, ParallelJaw, TactileStop
 from graspqm.planning.sampler_params import SamplerParams
-from graspqm.transforms import inverse_pose
 from graspqm.simulation.controller import make_controller
+from graspqm.transforms import inverse_pose
 
-HANDS = Path(__file__).resolve().parents[2] / "config" / "hands"
+HANDS = Path(__file__).resolve().parents[3] / "config" / "hands"
 
 
 def _object(mesh: trimesh.Trimesh, name: str) -> ObjectModel:
