@@ -25,13 +25,14 @@ import numpy as np
 
 from .errors import InputError
 from .io import read_yaml
-from .planning.closing_rule import make_rule
+from .planning.closing_rule import RULES, make_rule
 from .planning.families import FAMILIES
 from .urdf import MOVABLE, Joint, ancestors, parse_urdf
 
 log = logging.getLogger(__name__)
 
-STRATEGIES = ("breakaway", "tactile_stop", "parallel_jaw")
+#: closing strategies a sidecar may name: the closing rules (graspqm.planning.closing_rule.RULES)
+STRATEGIES = tuple(RULES)
 ROLES = ("preshape", "close")
 _UNITS = {"deg": math.pi / 180.0, "mm": 1e-3}  # config unit -> internal factor
 _TOL = 1e-5  # rad or m: URDFs round limits (ours to 1e-9), so a 90 deg preshape may sit just past 1.570796

@@ -35,14 +35,13 @@ from .perturbations import Perturbations, enough_votes
 #: Normalised feature columns of the paper's seven metrics.
 SEVEN_NORM: tuple[str, ...] = tuple(f"{m}_norm" for m in SEVEN)
 #: Extra features offered beyond the paper (never inside the seven).
-EXTRAS: tuple[str, ...] = ("epsilon_norm", "force_closure", "n_contacts", "family_power", "family_precision",
-                          "family_antipodal")
+EXTRA_FEATURES: tuple[str, ...] = ("epsilon_norm", "force_closure", "n_contacts", "family_power",
+                                  "family_precision", "family_antipodal")
 
 BINARY = ("stable", "unstable")
 CATEGORIES = ("robust", "fragile", "futile")
 
 ID_COLUMNS = ("grasp_id", "hand", "object", "trial", "stable_pose", "weight_variant")
-EXECUTION_COLUMNS = (*ID_COLUMNS, "outcome", "failure_mode")
 #: Cluster columns every dataset row carries.
 CLUSTER_COLUMNS = ("votes", "success_rate", "ci_low", "ci_high")
 
@@ -310,7 +309,7 @@ def build_dataset(
     executions = pd.concat(executions_list, ignore_index=True)
     labelled = label_clusters(executions, source=", ".join(sources) if len(sources) < 4 else "executions",
                               policy=policy, min_votes=min_votes, settle_fragile=settle_fragile, rule=rule)
-    features = [*SEVEN_NORM, *EXTRAS]
+    features = [*SEVEN_NORM, *EXTRA_FEATURES]
     metrics = pd.concat(metrics_list, ignore_index=True) if metrics_list else pd.DataFrame()
     _require(metrics, ["grasp_id", *features], "metrics")
     dup = metrics["grasp_id"].duplicated()
@@ -325,7 +324,7 @@ def build_dataset(
     family = ["family"] if "family" in metrics else []  # the grasp family's name, for the report
     dataset = labelled.merge(metrics[["grasp_id", *family, *features]], on="grasp_id", how="left",
                              validate="many_to_one")
-    for c in ("force_closure", "n_contacts", *(f for f in EXTRAS if f.startswith("family_"))):
+    for c in ("force_closure", "n_contacts", *(f for f in EXTRA_FEATURES if f.startswith("family_"))):
         dataset[c] = dataset[c].astype(np.float64)
     cols = [*ID_COLUMNS, "gravity_tilt_deg", *family, *features, "binary", "category", *CLUSTER_COLUMNS]
     dataset = dataset[cols]

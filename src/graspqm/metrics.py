@@ -28,7 +28,7 @@ log = logging.getLogger(__name__)
 #: The paper's seven metrics, in its order: one name for the concept everywhere.
 SEVEN: tuple[str, ...] = ("Q_A1", "Q_B1", "Q_B2", "Q_B3", "Q_C2", "Q_D1", "Q_D2")
 #: Extras computed beside them (never part of the seven).
-EXTRAS: tuple[str, ...] = ("epsilon", "force_closure")
+EXTRA_METRICS: tuple[str, ...] = ("epsilon", "force_closure")
 #: Degenerate-case labels, most basic first; a grasp carries the first that applies.
 DEGENERATE: tuple[str, ...] = (
     "too_few_contacts", "two_contacts", "coincident", "collinear", "flat_hull", "rank_deficient")
@@ -580,7 +580,7 @@ def candidate_metrics(candidates: pd.DataFrame, properties, hand, *, mu=0.5, con
     """
     points, normals, n, links = contact_arrays(candidates)
     if len(candidates) == 0:
-        cols = ["grasp_id", *SEVEN, *EXTRAS, "degenerate", "n_contacts"]
+        cols = ["grasp_id", *SEVEN, *EXTRA_METRICS, "degenerate", "n_contacts"]
         return pd.DataFrame({c: pd.Series(dtype=object if c in ("grasp_id", "degenerate") else float) for c in cols})
     q = np.stack([np.asarray(v, dtype=float) for v in candidates["q_final"]])
     df = compute_metrics(

@@ -59,7 +59,7 @@ from sklearn.tree import DecisionTreeClassifier
 from threadpoolctl import threadpool_limits
 
 from ..errors import InputError
-from ..labels import EXTRAS, SEVEN, SEVEN_NORM
+from ..labels import EXTRA_FEATURES, SEVEN, SEVEN_NORM
 from .splits import grouped_folds, grouped_split, random_folds, random_split
 
 log = logging.getLogger(__name__)
@@ -152,7 +152,7 @@ def features_of(feature_set: str) -> tuple[str, ...]:
     if feature_set == "seven":
         return SEVEN_NORM
     if feature_set == "extended":
-        return (*SEVEN_NORM, *EXTRAS)
+        return (*SEVEN_NORM, *EXTRA_FEATURES)
     if feature_set in SEVEN:
         return (f"{feature_set}_norm",)
     raise InputError(None, f"unknown feature set {feature_set!r}; expected 'seven', 'extended' or one of "
