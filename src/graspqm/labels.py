@@ -85,9 +85,20 @@ def voting_outcome(executions: pd.DataFrame, policy: str = "paper", source: str 
         vote = policy_outcome(executions["outcome"], executions["failure_mode"].fillna(""),
                               executions["final_outcome"], executions["nominal"], policy)
     if rule is not None and len(executions):
-        _require(executions, ("grasp_id", "noise_draw"), source)
-        vote = np.where(counted_rounds(executions["grasp_id"], executions["noise_draw"], vote, rule), vote, "excluded")
+        vote = np.where(_counted(executions, vote, rule, source), vote, "excluded")
     return vote
+
+
+def _counted(executions: pd.DataFrame, vote, rule: Perturbations | None, source: str = "executions") -> np.ndarray:
+    if rule is None or not len(executions):
+        return np.ones(len(executions), dtype=bool)
+    _require(executions, ("grasp_id", "noise_draw"), source)
+    return counted_rounds(executions["grasp_id"], executions["noise_draw"], vote, rule)
+
+
+def uncounted(executions: pd.DataFrame, policy: str = "paper", rule: Perturbations | None = None) -> np.ndarray:
+    """Per execution: is it in a round ``policy`` does not count (:func:`voting_outcome`)? None when ``rule`` is None."""
+    return ~_counted(executions, voting_outcome(executions, policy), rule)
 
 
 def counted_rounds(grasp_id, noise_draw, vote, rule: Perturbations) -> np.ndarray:
@@ -213,7 +224,8 @@ def label_summary(executions: pd.DataFrame, labelled: pd.DataFrame | None = None
     dict of DataFrame
         ``"labels"``: per (hand, object): candidates, clusters per category,
         executions per category, stable/unstable executions, excluded executions,
-        ``all_excluded_clusters`` (grasps without a vote) and ``short_clusters`` (grasps
+        ``uncounted_executions`` (in rounds the policy does not count, drawn for another
+        one: neither votes nor exclusions; 0 without ``rule``), ``all_excluded_clusters`` (grasps without a vote) and ``short_clusters`` (grasps
         with 1 to ``min_votes`` - 1 votes, left out of the dataset), plus a ``TOTAL`` row
         per hand. ``"excluded"``: per (hand, object, failure_mode): excluded executions.
     """
@@ -222,8 +234,11 @@ def label_summary(executions: pd.DataFrame, labelled: pd.DataFrame | None = None
                                   rule=rule)
     keys = ["hand", "object"]
     cand = executions.groupby(keys)["grasp_id"].nunique().rename("candidates")
-    excl = executions[voting_outcome(executions, policy, rule=rule) == "excluded"]
+    skip = uncounted(executions, policy, rule)
+    excl = executions[(voting_outcome(executions, policy, rule=rule) == "excluded") & ~skip]
     n_excl = excl.groupby(keys).size().rename("excluded_executions")
+    # rounds drawn for another policy: neither a vote nor an exclusion under this one
+    n_skip = executions[skip].groupby(keys).size().rename("uncounted_executions")
     votes = cluster_votes(executions, policy, rule)
     all_excl = votes[votes["votes"] == 0].groupby(keys)["grasp_id"].nunique().rename("all_excluded_clusters")
     is_short = (votes["votes"] > 0) & (votes["votes"] < min_votes)
@@ -237,7 +252,7 @@ def label_summary(executions: pd.DataFrame, labelled: pd.DataFrame | None = None
     ecl = ecl.reindex(columns=list(CATEGORIES), fill_value=0).add_suffix("_executions")
     bcl = labelled.groupby(keys)["binary"].value_counts().unstack(fill_value=0)
     bcl = bcl.reindex(columns=list(BINARY), fill_value=0).add_suffix("_executions")
-    table = pd.concat([cand, ccl, ecl, bcl, n_excl, all_excl, short], axis=1)
+    table = pd.concat([cand, ccl, ecl, bcl, n_excl, n_skip, all_excl, short], axis=1)
     table = table.reindex(columns=[*table.columns]).fillna(0).astype(np.int64)
     table = table.reset_index()
     totals = table.groupby("hand", as_index=False).sum(numeric_only=True)

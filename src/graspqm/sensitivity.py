@@ -116,6 +116,7 @@ def label_sensitivity(
             row = {"scope": scope, "policy": pol, **_shares(part),
                    "short_clusters": int(tot["short_clusters"].sum()),
                    "excluded_executions": int(tot["excluded_executions"].sum()),
+                   "uncounted_executions": int(tot["uncounted_executions"].sum()),
                    "changed_vs_headline": _changed(part, ref[ref["hand"].isin(members)])}
             if accuracies and scope == table2_dataset:
                 row.update(_table2_accuracy(part, scope, seed, cv_folds, test_size, grids))
@@ -134,6 +135,8 @@ def sensitivity_markdown(table: pd.DataFrame, headline: str, note: str = "") -> 
         if t[c].dtype.kind == "f":
             t[c] = t[c].round(3)
     head = (f"Labels under each exclusion policy (headline: `{headline}`); `changed_vs_headline`: share of the "
-            "clusters labelled under both whose category differs from the headline's; `test_*`: Table II test "
-            "accuracy (grouped split) of the classifier trained and tested on that policy's labels.\n\n")
+            "clusters labelled under both whose category differs from the headline's; `uncounted_executions`: "
+            "executions in rounds the policy does not count (drawn for the headline after this policy had its "
+            "votes); `test_*`: Table II test accuracy (grouped split) of the classifier trained and tested on that "
+            "policy's labels.\n\n")
     return head + markdown_table(t) + ("\n\n" + note if note else "") + "\n"

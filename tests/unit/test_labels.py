@@ -252,3 +252,16 @@ def test_each_policy_counts_the_rounds_up_to_where_it_had_enough_votes():
     both = pd.concat([ex, ex.assign(grasp_id="g:box:9")]).sample(frac=1.0, random_state=1)
     got = pd.Series(voting_outcome(both, "outcome", rule=rule), index=both.index)
     assert (got[both["grasp_id"] == "g:box:9"].sort_index() == got[both["grasp_id"] == "g:box:8"].sort_index()).all()
+
+
+def test_the_summary_counts_rounds_a_policy_does_not_count_apart_from_its_exclusions():
+    from graspqm.perturbations import Perturbations
+
+    ex = _rounds_rows()
+    rule = Perturbations(samples=2, min_votes=3)
+    paper = label_summary(ex, policy="paper", min_votes=3, rule=rule)["labels"].set_index("object").loc["box"]
+    outcome = label_summary(ex, policy="outcome", min_votes=3, rule=rule)["labels"].set_index("object").loc["box"]
+    # paper counts draws 0-4 (2 of them excluded) and not draw 5; outcome counts draws 0-2, none excluded
+    assert (paper["excluded_executions"], paper["uncounted_executions"]) == (2, 1)
+    assert (outcome["excluded_executions"], outcome["uncounted_executions"]) == (0, 3)
+    assert label_summary(ex, policy="outcome")["labels"].set_index("object").loc["box", "uncounted_executions"] == 0
