@@ -96,9 +96,11 @@ def _counted(executions: pd.DataFrame, vote, rule: Perturbations | None, source:
     return counted_rounds(executions["grasp_id"], executions["noise_draw"], vote, rule)
 
 
-def uncounted(executions: pd.DataFrame, policy: str = "paper", rule: Perturbations | None = None) -> np.ndarray:
-    """Per execution: is it in a round ``policy`` does not count (:func:`voting_outcome`)? None when ``rule`` is None."""
-    return ~_counted(executions, voting_outcome(executions, policy), rule)
+def counting_rule(samples: int | None, min_votes: int = 1, settle_fragile: bool = False) -> Perturbations | None:
+    """The ``rule`` of :func:`voting_outcome` from the study's draws (``None`` when ``samples`` is: every round counts)."""
+    if samples is None:
+        return None
+    return Perturbations(samples=int(samples), min_votes=int(min_votes), settle_fragile=bool(settle_fragile))
 
 
 def counted_rounds(grasp_id, noise_draw, vote, rule: Perturbations) -> np.ndarray:
@@ -234,8 +236,9 @@ def label_summary(executions: pd.DataFrame, labelled: pd.DataFrame | None = None
                                   rule=rule)
     keys = ["hand", "object"]
     cand = executions.groupby(keys)["grasp_id"].nunique().rename("candidates")
-    skip = uncounted(executions, policy, rule)
-    excl = executions[(voting_outcome(executions, policy, rule=rule) == "excluded") & ~skip]
+    raw = voting_outcome(executions, policy)
+    skip = ~_counted(executions, raw, rule)
+    excl = executions[(raw == "excluded") & ~skip]
     n_excl = excl.groupby(keys).size().rename("excluded_executions")
     # rounds drawn for another policy: neither a vote nor an exclusion under this one
     n_skip = executions[skip].groupby(keys).size().rename("uncounted_executions")

@@ -18,8 +18,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 import pandas as pd
 
-from .labels import CATEGORIES, build_dataset
-from .perturbations import Perturbations
+from .labels import CATEGORIES, build_dataset, counting_rule
 from .learning.models import DEFAULT_GRIDS, ExperimentSpec, InsufficientData, run_experiment
 from .tables import markdown_table
 
@@ -98,8 +97,7 @@ def label_sensitivity(
     ex = pd.concat(list(executions), ignore_index=True)
     hands = sorted(ex["hand"].unique())
     table2_hands = list(table2_hands) if table2_hands is not None else hands
-    rule = None if samples is None else Perturbations(samples=int(samples), min_votes=int(min_votes),
-                                                      settle_fragile=bool(settle_fragile))
+    rule = counting_rule(samples, min_votes, settle_fragile)
     datasets = {pol: build_dataset([ex], list(metrics), policy=pol, min_votes=min_votes,
                                    settle_fragile=settle_fragile, rule=rule) for pol in policies}
     rows = []

@@ -27,6 +27,7 @@ import pybullet as p
 from ..bullet_hand import load_bullet_hand
 from ..errors import InputError
 from ..hands import joint_caps
+from ..urdf import ancestors
 
 LOG = logging.getLogger("graspqm.simulation")
 
@@ -298,17 +299,12 @@ class World:
         a touch there is the palm's, as the planner, which knows only the contact links,
         sees it); a link with no contact-link ancestor stays itself.
         """
-        c = self.client
-        parent = {-1: None}
-        for j in range(p.getNumJoints(self.hand, physicsClientId=c)):
-            parent[j] = p.getJointInfo(self.hand, j, physicsClientId=c)[16]
-        named = {self.link_index[n] for n in contact_links if n in self.link_index}
+        named = set(contact_links)
         out = {}
-        for li in parent:
-            a = li
-            while a is not None and a not in named:
-                a = parent[a]
-            out[li] = li if a is None else a
+        for name, li in self.link_index.items():
+            # the link itself, then its parents nearest first (the hand model's parsed URDF)
+            up = [name, *(j.parent for j in reversed(ancestors(self.hand_model.urdf, name)))]
+            out[li] = self.link_index[next((n for n in up if n in named), name)]
         return out
 
     def _hand_friction(self) -> None:

@@ -6,8 +6,7 @@ from __future__ import annotations
 import logging
 
 from ..io import read_parquet, write_parquet, write_text
-from ..labels import build_dataset
-from ..perturbations import Perturbations
+from ..labels import build_dataset, counting_rule
 from ..sensitivity import label_sensitivity, sensitivity_markdown
 from ..tables import to_html_page
 
@@ -24,8 +23,7 @@ def run_build_dataset(executions_paths, metrics_paths, out_dataset, out_labels, 
     log = log or logging.getLogger(__name__)
     executions = [read_parquet(p) for p in executions_paths]
     metrics = [read_parquet(p) for p in metrics_paths]
-    rule = None if samples is None else Perturbations(samples=int(samples), min_votes=int(min_votes),
-                                                      settle_fragile=bool(settle_fragile))
+    rule = counting_rule(samples, min_votes, settle_fragile)
     dataset, summary = build_dataset(executions, metrics, sources=[str(p) for p in executions_paths],
                                      policy=policy, min_votes=min_votes, settle_fragile=settle_fragile, rule=rule)
     n_exec = sum(len(e) for e in executions)
