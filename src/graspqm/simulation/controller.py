@@ -103,6 +103,9 @@ class ClosingController:
         self.finger_joints = np.zeros(n_q, dtype=bool)
         for f in self.rule.fingers:
             self.finger_joints[f.q_index] = True
+        self._thresholds = self.threshold.tolist()
+        self._q_index = [f.q_index.tolist() for f in self.rule.fingers]
+        self._moving_cache: dict = {}
         self.targets = np.zeros(n_q)
         self.active: list[np.ndarray] = []
         self.touched: set[str] = set()
@@ -117,7 +120,7 @@ class ClosingController:
         """Begin closing from ``q_open`` (n_q,); returns the first targets (n_q,)."""
         self.targets = np.asarray(q_open, dtype=float).copy()
         self._q_prev = None
-        self._step = np.zeros(len(self.targets))  # target motion commanded at the last tick
+        self._step = [0.0] * len(self.targets)  # target motion commanded at the last tick
         room = [np.abs(self.closed_limit[f.q_index] - self.targets[f.q_index]) for f in self.rule.fingers]
         self.active = self.rule.start(room)
         self.touched = set()
@@ -141,43 +144,74 @@ class ClosingController:
         targets : (n_q,) float
             Position targets; :attr:`done` is True once every finger has stopped.
         """
-        rule, all_done = self.rule, True
-        q = np.asarray(q, dtype=float)
-        moved = np.abs(q - self._q_prev) if self._q_prev is not None else None
-        self._q_prev = q.copy()
-        commanded, self._step = self._step, np.zeros(len(q))
+        # This runs every physics step of the closing, so it works on Python floats and
+        # on each finger's precomputed active set (:meth:`_moving`), not on small numpy
+        # arrays: the same arithmetic in the same order, a third of the cost per tick.
+        rule, all_done, inf = self.rule, True, math.inf
+        ql = np.asarray(q, dtype=float).tolist()
+        taul = np.asarray(tau, dtype=float).tolist()
+        q_prev, self._q_prev = self._q_prev, ql
+        commanded, self._step = self._step, [0.0] * len(ql)
+        targets = self.targets.tolist()
+        tol, slow_zone, creep, thresholds = self.tol, self.slow_zone, self.creep, self._thresholds
         for fi, f in enumerate(rule.fingers):
             act = self.active[fi]
-            if not act.any():
+            mv = self._moving(fi, act)
+            if mv is None:
                 continue
             before = act
             for k, ln in enumerate(f.links):
-                if distance.get(ln, math.inf) <= self.tol:
+                if distance.get(ln, inf) <= tol:
                     self.touched.add(ln)
                     act = rule.touch(fi, k, act)
-            if moved is not None:
-                for i, j in enumerate(f.q_index):
-                    if act[i] and abs(tau[j]) >= self.threshold[j] and moved[j] < 0.25 * commanded[j]:
+            if q_prev is not None:
+                for i, j in enumerate(self._q_index[fi]):
+                    if abs(taul[j]) >= thresholds[j] and act[i] and abs(ql[j] - q_prev[j]) < 0.25 * commanded[j]:
                         act = rule.stall(fi, i, act)
-            stopped = f.q_index[before & ~act]
-            self.targets[stopped] = q[stopped]  # hold where it stopped, no further travel
-            if act.any():
-                moving = f.moves[:, act].any(axis=1).tolist()  # links the still-active joints move
-                near = min((distance.get(ln, math.inf) for ln, m in zip(f.links, moving) if m), default=math.inf)
-                scale = 1.0 if near >= self.slow_zone + self.tol else max(self.creep, (near - self.tol) / self.slow_zone)
-                js = f.q_index[act]
-                t = self.targets[js] + f.rates[act] * self.speed[fi] * scale * dt
-                self._step[js] = np.abs(f.rates[act]) * self.speed[fi] * scale * dt
-                end = self.closed_limit[js]
-                at_end = np.where(self.direction[js] > 0, t >= end, t <= end)
-                self.targets[js] = np.where(at_end, end, t)
-                if at_end.any():
+            if act is not before:
+                for j in f.q_index[before & ~act].tolist():
+                    targets[j] = ql[j]  # hold where it stopped, no further travel
+                mv = self._moving(fi, act)
+            if mv is not None:
+                links, joints = mv
+                near = min((distance.get(ln, inf) for ln in links), default=inf)
+                scale = 1.0 if near >= slow_zone + tol else max(creep, (near - tol) / slow_zone)
+                speed, reached = self.speed[fi], []
+                for i, j, rate, end, closing in joints:
+                    t = targets[j] + rate * speed * scale * dt
+                    self._step[j] = abs(rate) * speed * scale * dt
+                    if (t >= end) if closing else (t <= end):
+                        targets[j] = end
+                        reached.append(i)
+                    else:
+                        targets[j] = t
+                if reached:
                     act = act.copy()
-                    act[np.flatnonzero(act)[at_end]] = False
+                    act[reached] = False
+                    mv = self._moving(fi, act)
             self.active[fi] = act
-            all_done &= not act.any()
+            all_done &= mv is None
         self.done = all_done
+        self.targets = np.array(targets)
         return self.targets
+
+    def _moving(self, fi: int, act: np.ndarray):
+        """Finger ``fi`` with active joints ``act``: None when none is active, else (the links
+        the active joints move, [(i, q index, rate, closed limit, closes upward)] per active joint)."""
+        key = (fi, act.tobytes())
+        hit = self._moving_cache.get(key, False)
+        if hit is not False:
+            return hit
+        f = self.rule.fingers[fi]
+        if not act.any():
+            out = None
+        else:
+            links = [ln for ln, m in zip(f.links, f.moves[:, act].any(axis=1).tolist()) if m]
+            joints = [(i, int(f.q_index[i]), float(f.rates[i]), float(self.closed_limit[f.q_index[i]]),
+                       bool(self.direction[f.q_index[i]] > 0)) for i in np.flatnonzero(act).tolist()]
+            out = (links, joints)
+        self._moving_cache[key] = out
+        return out
 
     def hold_commands(self, q: np.ndarray) -> Hold:
         """The hand's own hold once closed.
