@@ -7,7 +7,9 @@ into two folders, then
     .venv/bin/python benchmarks/compare_executions.py RUN_A RUN_B [--out FILE.md]
 
 Per hand x object, ``results/{hand}/{object}/executions.parquet`` of both runs joined on
-(grasp_id, trial): rows only in one run, and among the executions that ran physics in
+the trial's identity (grasp_id, stable_pose, weight_variant, noise_draw; its ``trial``
+number also depends on ``max_draws``), or on (grasp_id, trial) for tables without
+those columns: rows only in one run, and among the executions that ran physics in
 both, how many kept their ``outcome`` and ``failure_mode`` (the ``paper`` policy's
 columns) and their ``final_outcome``; the physics steps and the time inside
 ``stepSimulation`` of each run. Then whether each labelled dataset
@@ -24,12 +26,15 @@ from pathlib import Path
 
 import pandas as pd
 
-KEY = ["grasp_id", "trial"]
+#: A trial's identity: the same perturbation draw of the same candidate in the same pose and variant
+KEY = ["grasp_id", "stable_pose", "weight_variant", "noise_draw"]
+OLD_KEY = ["grasp_id", "trial"]
 
 
 def compare_pair(a: pd.DataFrame, b: pd.DataFrame) -> dict:
     """One hand x object's executions of runs A and B, trial by trial."""
-    m = a.merge(b, on=KEY, how="outer", suffixes=("_a", "_b"), indicator=True)
+    key = KEY if all(c in a.columns and c in b.columns for c in KEY) else OLD_KEY
+    m = a.merge(b, on=key, how="outer", suffixes=("_a", "_b"), indicator=True)
     both = m[m["_merge"] == "both"]
     ran = both[(both["steps_a"] > 0) & (both["steps_b"] > 0)]
     return {

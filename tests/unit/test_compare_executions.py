@@ -35,3 +35,15 @@ def test_same_paper_outcomes_with_fewer_steps_pass_and_a_changed_outcome_fails(t
     c = _run(tmp_path / "c", "unstable", 30)
     assert ce.main([str(a), str(c)]) == 1
     assert "| TOTAL | 0 | 0 | 3 | 2 |" in capsys.readouterr().out
+
+
+def test_trials_are_matched_by_their_draw_not_their_number():
+    """A larger max_draws renumbers trials (trial = slot x draws cap + k) without changing them."""
+    ident = {"grasp_id": ["g0", "g0"], "stable_pose": [0, 1], "weight_variant": ["light", "light"],
+             "noise_draw": [0, 0], "outcome": ["stable", "unstable"], "failure_mode": ["", "slipped_during_lift"],
+             "final_outcome": ["stable", "unstable"], "steps": [600, 500], "step_seconds": [0.1, 0.1]}
+    a = pd.DataFrame({**ident, "trial": [0, 16]})
+    b = pd.concat([pd.DataFrame({**ident, "trial": [0, 48]}),
+                   pd.DataFrame({**{k: [v[0]] for k, v in ident.items()}, "noise_draw": [20], "trial": [20]})])
+    r = ce.compare_pair(a, b)
+    assert (r["only_in_a"], r["only_in_b"], r["ran_in_both"], r["same_outcome"]) == (0, 1, 2, 2)
