@@ -112,7 +112,7 @@ simulation:                 # graspqm.simulation; docs/simulation.md explains th
   exclusion_policy: paper   # paper | outcome: which exceptions keep an execution from voting (both are in label_sensitivity)
   perturbations:
     min_votes: 8            # votes each cluster should reach: redraw rounds after the planned draws while it has fewer
-    max_draws: 16           # most draws per (stable pose, weight variant), redraws included
+    max_draws: 48           # most draws per (stable pose, weight variant), redraws included (docs/simulation.md, "Enough votes")
     gravity_tilts_deg: [0, 45, 90]   # hold-phase gravity tilts; draw k gets tilt k mod 3 (the nominal draw 0 deg)
     pose_noise:
       samples: 3            # planned draws per (stable pose, weight variant): one per gravity tilt

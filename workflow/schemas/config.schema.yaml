@@ -277,7 +277,7 @@ properties:
           max_draws:
             type: integer
             minimum: 0
-            default: 16
+            default: 48
             description: Most draws per (stable pose, weight variant), redraws included (0 = pose_noise.samples; else >= it).
           settle_fragile:
             type: boolean
