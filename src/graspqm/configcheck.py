@@ -7,12 +7,12 @@ the config file and the key at fault, instead of a job failing after others have
 
 from __future__ import annotations
 
-import difflib
 import os
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from .config import unknown_key
 from .errors import InputError
 from .hands import load_hand
 from .io import read_yaml
@@ -37,12 +37,7 @@ def describe_schema_error(error) -> tuple[str, str]:
         known = sorted(error.schema.get("properties", {}))
         extra = [k for k in error.instance if k not in known]
         if extra:
-            k = str(extra[0])
-            close = difflib.get_close_matches(k, known, n=1)
-            hint = f"did you mean {close[0]!r}? " if close else ""
-            where = _key([*error.absolute_path, k])
-            more = f" (and {len(extra) - 1} more unknown keys)" if len(extra) > 1 else ""
-            return where, f"unknown key{more}; {hint}known keys: {', '.join(known)}"
+            return _key([*error.absolute_path, extra[0]]), unknown_key(extra[0], known, len(extra))
     if error.validator == "oneOf" and isinstance(error.schema.get("oneOf"), list):
         options = [" or ".join(o.get("required", [])) for o in error.schema["oneOf"] if o.get("required")]
         if options:

@@ -31,6 +31,7 @@ from typing import Any, Mapping, Sequence
 import numpy as np
 import pandas as pd
 
+from .config import parse_section, setting
 from .errors import InputError
 from .rng import stream
 
@@ -44,7 +45,7 @@ _FRICTION_FACTOR = (0.1, 3.0)
 
 @dataclass(frozen=True)
 class Perturbations:
-    """Perturbation parameters (SI units).
+    """Perturbation parameters (SI units; the config's keys and units are the fields' :func:`~graspqm.config.setting`).
 
     Attributes
     ----------
@@ -68,16 +69,19 @@ class Perturbations:
     settle_fragile : bool
         Stop drawing once the cluster has a stable and an unstable vote (it is Fragile
         whatever follows), even below ``min_votes``.
+
+    The defaults are the smallest plan (one draw, one tilt); the workflow's are the schema's
+    (the paper's study: 2 samples, 8 votes, up to 16 draws, tilts 0, 45, 90).
     """
 
-    samples: int = 1
-    translation_m: float = 0.005
-    rotation_rad: float = math.radians(5.0)
+    samples: int = setting(1, low=1, section="pose_noise")
+    translation_m: float = setting(0.005, section="pose_noise")
+    rotation_rad: float = setting(math.radians(5.0), unit="deg", section="pose_noise")
     friction_rel_sigma: float = 0.0
     nominal_first: bool = True
-    min_votes: int = 1
+    min_votes: int = setting(1, low=1)
     max_draws: int = 0
-    gravity_tilts_deg: tuple = (0.0,)
+    gravity_tilts_deg: tuple = setting((0.0,), high=180.0)
     settle_fragile: bool = False
 
     @property
@@ -92,58 +96,22 @@ class Perturbations:
 
     @classmethod
     def from_dict(cls, d: Mapping[str, Any] | None, source: str | None = None) -> "Perturbations":
-        """From the config's ``simulation.perturbations``::
+        """From the config's ``simulation.perturbations`` (:func:`graspqm.config.parse_section`)::
 
             {pose_noise: {samples: K, translation_m: 0.005, rotation_deg: 5},
-             friction_rel_sigma: 0, nominal_first: true}
+             friction_rel_sigma: 0, nominal_first: true, min_votes: 8, max_draws: 16, ...}
+
+        Raises
+        ------
+        InputError
+            Unknown key, a value of the wrong type or out of its bounds, or ``max_draws``
+            (when not 0) below ``pose_noise.samples``.
         """
-        d = dict(d or {})
-        known = {"pose_noise", "friction_rel_sigma", "nominal_first", "min_votes", "max_draws", "gravity_tilts_deg",
-                 "settle_fragile"}
-        unknown = set(d) - known
-        if unknown:
-            raise InputError(source, f"unknown keys {sorted(unknown)}; known: {', '.join(sorted(known))}",
-                             key="perturbations")
-        noise = dict(d.get("pose_noise") or {})
-        unknown = set(noise) - {"samples", "translation_m", "rotation_deg"}
-        if unknown:
-            raise InputError(source, f"unknown keys {sorted(unknown)}; known: samples, translation_m, rotation_deg",
-                             key="perturbations.pose_noise")
-        samples = noise.get("samples", cls.samples)
-        if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-            raise InputError(source, f"expected an integer >= 1, got {samples!r}",
-                             key="perturbations.pose_noise.samples")
-        values = {}
-        for key, where, default in (("translation_m", noise, cls.translation_m),
-                                    ("rotation_deg", noise, math.degrees(cls.rotation_rad)),
-                                    ("friction_rel_sigma", d, cls.friction_rel_sigma)):
-            v = where.get(key, default)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-                raise InputError(source, f"expected a non-negative number, got {v!r}", key=f"perturbations.{key}")
-            values[key] = float(v)
-        nominal = d.get("nominal_first", cls.nominal_first)
-        if not isinstance(nominal, bool):
-            raise InputError(source, f"expected true or false, got {nominal!r}", key="perturbations.nominal_first")
-        ints = {}
-        for key, default, low in (("min_votes", cls.min_votes, 1), ("max_draws", cls.max_draws, 0)):
-            v = d.get(key, default)
-            if isinstance(v, bool) or not isinstance(v, int) or v < low:
-                raise InputError(source, f"expected an integer >= {low}, got {v!r}", key=f"perturbations.{key}")
-            ints[key] = v
-        if ints["max_draws"] and ints["max_draws"] < samples:
-            raise InputError(source, f"max_draws {ints['max_draws']} is below pose_noise.samples {samples}",
+        pert = parse_section(cls, d, "perturbations", source)
+        if pert.max_draws and pert.max_draws < pert.samples:
+            raise InputError(source, f"max_draws {pert.max_draws} is below pose_noise.samples {pert.samples}",
                              key="perturbations.max_draws")
-        tilts = d.get("gravity_tilts_deg", list(cls.gravity_tilts_deg))
-        if not isinstance(tilts, (list, tuple)) or not tilts or any(
-                isinstance(t, bool) or not isinstance(t, (int, float)) or not (0.0 <= t <= 180.0) for t in tilts):
-            raise InputError(source, f"expected a non-empty list of angles in [0, 180] deg, got {tilts!r}",
-                             key="perturbations.gravity_tilts_deg")
-        settle = d.get("settle_fragile", cls.settle_fragile)
-        if not isinstance(settle, bool):
-            raise InputError(source, f"expected true or false, got {settle!r}", key="perturbations.settle_fragile")
-        return cls(samples, values["translation_m"], math.radians(values["rotation_deg"]),
-                   values["friction_rel_sigma"], nominal, ints["min_votes"], ints["max_draws"],
-                   tuple(float(t) for t in tilts), settle)
+        return pert
 
 
 def enough_votes(pert: Perturbations, draws, votes, stable, unstable):

@@ -57,7 +57,7 @@ def test_noise_has_the_configured_sigmas():
 def test_bad_perturbation_config_names_the_key():
     with pytest.raises(InputError, match="perturbations.pose_noise.samples"):
         Perturbations.from_dict({"pose_noise": {"samples": 0}})
-    with pytest.raises(InputError, match="unknown keys"):
+    with pytest.raises(InputError, match=r"perturbations\.pose_noise\.sigma.*unknown key"):
         Perturbations.from_dict({"pose_noise": {"sigma": 1}})
     with pytest.raises(InputError, match="perturbations.friction_rel_sigma"):
         Perturbations.from_dict({"friction_rel_sigma": -0.1})

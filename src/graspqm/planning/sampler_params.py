@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Mapping
 
-from ..errors import InputError
+from ..config import parse_section, setting
 from .closing import TOUCH_TOL
 
 
 @dataclass(frozen=True)
 class SamplerParams:
-    """Sampler settings (metres, radians; the config gives degrees and millimetres).
+    """Sampler settings (metres; the config gives the lengths in millimetres, ``*_mm`` keys: the
+    fields declared with ``unit="mm"``; the two ``*_deg`` fields are degrees in both).
 
     Attributes
     ----------
@@ -70,45 +72,38 @@ class SamplerParams:
         only feasible candidates); such a candidate would give only excluded executions.
     """
 
-    n_accepted: int = 100
-    max_attempts: int | None = None
-    surface_fraction: float = 0.5
+    n_accepted: int = setting(100, low=1)
+    max_attempts: int | None = setting(None, low=1)
+    surface_fraction: float = setting(0.5, high=1.0)
     n_rolls: int = 12
-    standoff: float = 0.05
-    backoff_min: float = 0.002
-    backoff_max: float = 0.02
+    standoff: float = setting(0.05, unit="mm")
+    backoff_min: float = setting(0.002, unit="mm")
+    backoff_max: float = setting(0.02, unit="mm")
     families: dict | None = None
     power_offset: float = 0.1
     power_roll_sigma_deg: float = 10.0
     pair_mu: float = 0.5
-    pair_depth_tol: float = 0.01
-    pair_approach_spread_deg: float = 60.0
-    pair_margin: float = 0.01
+    pair_depth_tol: float = setting(0.01, unit="mm")
+    pair_approach_spread_deg: float = setting(60.0, high=90.0)
+    pair_margin: float = setting(0.01, unit="mm")
     free_redraws: int = 8
     table_stops_fingers: bool = True
     sphere_offset: float = 0.3
-    touch_tol: float = TOUCH_TOL
-    contact_tol: float = 1e-3
-    max_penetration: float = 1e-3
-    table_clearance: float = 1e-3
-    merge_radius: float = 3e-3
+    touch_tol: float = setting(TOUCH_TOL, unit="mm", positive=True)
+    contact_tol: float = setting(1e-3, unit="mm", positive=True)
+    max_penetration: float = setting(1e-3, unit="mm")
+    table_clearance: float = setting(1e-3, unit="mm")
+    merge_radius: float = setting(3e-3, unit="mm")
     require_feasible: bool = True
 
     @classmethod
-    def from_config(cls, cfg: dict | None) -> "SamplerParams":
-        """From the config's ``candidates`` section (degrees / millimetres where it says so)."""
-        cfg = dict(cfg or {})
-        mm = {"standoff_mm": "standoff", "backoff_min_mm": "backoff_min", "backoff_max_mm": "backoff_max",
-              "pair_depth_tol_mm": "pair_depth_tol", "pair_margin_mm": "pair_margin", "touch_tol_mm": "touch_tol",
-              "contact_tol_mm": "contact_tol", "max_penetration_mm": "max_penetration",
-              "table_clearance_mm": "table_clearance", "merge_radius_mm": "merge_radius"}
-        kw = {}
-        for k, v in cfg.items():
-            if k in mm:
-                kw[mm[k]] = float(v) * 1e-3
-            elif k in cls.__dataclass_fields__:
-                kw[k] = v
-            else:
-                raise InputError(None, f"unknown key; expected one of {sorted(set(mm) | set(cls.__dataclass_fields__))}",
-                                 f"candidates.{k}")
-        return cls(**kw)
+    def from_config(cls, cfg: Mapping[str, Any] | None, source: str | None = None) -> "SamplerParams":
+        """From the config's ``candidates`` section (:func:`graspqm.config.parse_section`; ``*_mm`` keys
+        for the lengths), plus ``pair_mu``, which the workflow adds from ``metrics.mu``.
+
+        Raises
+        ------
+        InputError
+            Unknown key, or a value of the wrong type or out of its bounds.
+        """
+        return parse_section(cls, cfg, "candidates", source)
