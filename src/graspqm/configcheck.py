@@ -16,6 +16,9 @@ from .config import unknown_key
 from .errors import InputError
 from .hands import load_hand
 from .io import read_yaml
+from .perturbations import Perturbations
+from .planning.sampler_params import SamplerParams
+from .simulation.protocol import Protocol
 
 #: Schema errors listed in one message; the rest are counted.
 MAX_LISTED = 5
@@ -82,7 +85,8 @@ def check_config(config: Mapping[str, Any], config_file: str | os.PathLike,
     """Check every cross-reference of a (schema-valid) config, and load every hand.
 
     Objects under a hand must be defined under ``objects``, with the weight variants the
-    hand lists; the objects' meshes and the hands' sidecars must exist; pooled datasets
+    hand lists; the objects' meshes and the hands' sidecars must exist; the protocol,
+    perturbations and candidates sections (each hand's overrides on top) must parse; pooled datasets
     and the models section must name known hands and datasets; every hand's sidecar and
     URDF must pass :func:`graspqm.hands.load_hand`.
 
@@ -137,6 +141,17 @@ def check_config(config: Mapping[str, Any], config_file: str | os.PathLike,
     for d in models.get("beyond_datasets") or []:
         if d not in datasets:
             fail("models.beyond_datasets", f"dataset {d!r} is not one of this study's: {_names(datasets)}")
+    # The sections the stages parse (graspqm.config): a key the schema lets through (protocol's are open)
+    # or a bound it does not know stops here, naming the file, not in the first job that reads it.
+    simulation = config.get("simulation") or {}
+    try:
+        Protocol.from_dict(simulation.get("protocol"), config_file)
+        Perturbations.from_dict(simulation.get("perturbations"), config_file)
+        for entry in hands.values():
+            SamplerParams.from_config({**(config.get("candidates") or {}), **(entry.get("candidates") or {})},
+                                      config_file)
+    except InputError as e:
+        raise InputError(config_file, e.problem, key=e.key) from None  # raised here: a short traceback
     for hand, entry in hands.items():
         sidecar = resolve(entry["sidecar"])
         key = f"hands.{hand}.sidecar"

@@ -229,6 +229,20 @@ def config_value_of_the_wrong_type(tmp):
 
 
 @case
+def config_protocol_key_typo(tmp):
+    cfg, path = _config(tmp, lambda c: c["simulation"]["protocol"].update(hold_second=2.0))
+    return Case(_check(cfg, path), ["study.yaml", "[protocol.hold_second]", "unknown key", "did you mean 'hold_seconds'"],
+                max_lines=1)
+
+
+@case
+def config_perturbations_draws_below_samples(tmp):
+    cfg, path = _config(tmp, lambda c: c["simulation"]["perturbations"].update(max_draws=2))
+    return Case(_check(cfg, path), ["study.yaml", "[perturbations.max_draws]", "below pose_noise.samples 3"],
+                max_lines=1)
+
+
+@case
 def config_variant_with_mass_and_density(tmp):
     cfg, path = _config(tmp, lambda c: c["objects"]["lemon_003"]["variants"]["standard"].update(density=900))
     return Case(_check(cfg, path), ["study.yaml", "[objects.lemon_003.variants.standard]", "exactly one of mass or density"],

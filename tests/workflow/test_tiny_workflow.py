@@ -219,6 +219,8 @@ def test_rerun_after_completion_has_nothing_to_do(tiny_run):
      "simulation.perturbations.gravity_tilts_deg.1", "greater than the maximum of 180"),
     (lambda c: c["simulation"].update(exclusion_policy="lenient"), "simulation.exclusion_policy",
      "is not one of ['paper', 'outcome']"),
+    (lambda c: c["simulation"]["protocol"].update(hold_second=2.0), "protocol.hold_second",
+     "did you mean 'hold_seconds'"),  # the schema leaves protocol open: graspqm.config's parse, before any job
 ])
 def test_a_bad_config_stops_the_dry_run_with_one_short_message(tmp_path, edit, key, problem):
     cfg = yaml.safe_load((REPO / "config/tiny.yaml").read_text())

@@ -229,7 +229,7 @@ properties:
         type: object
         default: {}
         description: >
-          graspqm.simulation.Protocol keys (it rejects unknown ones): time_step_hz, solver_iterations,
+          graspqm.simulation.Protocol keys (it rejects unknown ones when the workflow loads): time_step_hz, solver_iterations,
           approach_speed (m/s), close_timeout (s), grip_scale, lift_height (m), lift_height_large (m),
           large_object_extent (m), hold_seconds (s), early_exit, ...
         properties:
