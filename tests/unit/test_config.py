@@ -96,14 +96,14 @@ def test_bad_values_name_the_key(d, key, problem):
 SECTIONS = {("simulation", "protocol"): Protocol, ("simulation", "perturbations"): Perturbations,
             ("candidates",): SamplerParams}
 
-#: Schema defaults that differ from the dataclass's (the workflow runs the schema's; a library call
-#: without a config, the dataclass's): the perturbations of the paper's study vs the smallest plan.
-#: Kept as they are (behaviour-preserving); this list must only shrink.
+#: Keys whose schema default differs from the dataclass's (the workflow runs the schema's; a library
+#: call without a config, the dataclass's), with the dataclass's: the smallest plan, where the schema
+#: has the paper's study (its values are the schema's to change). Kept as they are; this must only shrink.
 KNOWN_DIFFERENT = {
-    ("simulation", "perturbations", "pose_noise", "samples"): (2, 1),
-    ("simulation", "perturbations", "min_votes"): (8, 1),
-    ("simulation", "perturbations", "max_draws"): (16, 0),
-    ("simulation", "perturbations", "gravity_tilts_deg"): ([0, 45, 90], [0.0]),
+    ("simulation", "perturbations", "pose_noise", "samples"): 1,
+    ("simulation", "perturbations", "min_votes"): 1,
+    ("simulation", "perturbations", "max_draws"): 0,
+    ("simulation", "perturbations", "gravity_tilts_deg"): [0.0],
 }
 
 
@@ -136,5 +136,5 @@ def test_every_schema_key_is_a_config_key_and_its_default_the_dataclasses():
                 continue
             same = default == pytest.approx(value, rel=1e-12) if isinstance(value, float) else default == value
             if not same:
-                different[path] = (default, value)
+                different[path] = value
     assert different == KNOWN_DIFFERENT
