@@ -53,8 +53,11 @@ def compare_to_plan(executions: pd.DataFrame, candidates: pd.DataFrame, tol: flo
     DataFrame
         ``grasp_id``, ``trial``, ``same_links`` (the realised links are the planned
         ones), ``max_offset_mm`` (largest distance between a planned contact and the
-        realised contact of the same link; NaN where a planned link does not touch) and
-        ``follows_plan`` (same links, every offset within ``tol``).
+        realised contact of the same link; NaN where a planned link does not touch),
+        ``follows_plan`` (same links, every offset within ``tol``), and what makes a grasp
+        not follow it: ``missing_links`` (planned links not touching), ``extra_links``
+        (touching links the plan did not have), ``contacts_compared`` (planned contacts
+        whose link touches) and ``contacts_within_tol`` (of those, within ``tol``).
     """
     _require(executions, _REALISED, "executions")
     _require(candidates, _PLAN, "candidates")
@@ -74,8 +77,16 @@ def compare_to_plan(executions: pd.DataFrame, candidates: pd.DataFrame, tol: flo
             else:
                 offsets.append(np.nan)
         worst = float(np.max(offsets)) if offsets and not np.isnan(offsets).any() else np.nan
-        rows.append((gid, int(trial), same, 1000.0 * worst, bool(same and worst <= tol)))
-    return pd.DataFrame(rows, columns=["grasp_id", "trial", "same_links", "max_offset_mm", "follows_plan"])
+        compared = [d for d in offsets if not np.isnan(d)]
+        rows.append((gid, int(trial), same, 1000.0 * worst, bool(same and worst <= tol),
+                     len(set(p_links) - set(r_links)), len(set(r_links) - set(p_links)), len(compared),
+                     sum(d <= tol for d in compared)))
+    return pd.DataFrame(rows, columns=["grasp_id", "trial", *COMPARE_COLUMNS])
+
+
+#: What :func:`compare_to_plan` adds per execution.
+COMPARE_COLUMNS = ("same_links", "max_offset_mm", "follows_plan", "missing_links", "extra_links",
+                   "contacts_compared", "contacts_within_tol")
 
 
 def realised_candidates(executions: pd.DataFrame, candidates: pd.DataFrame) -> pd.DataFrame:
@@ -112,7 +123,7 @@ def realised_candidates(executions: pd.DataFrame, candidates: pd.DataFrame) -> p
 
 #: Columns of ``metrics_realised.parquet`` besides the metrics.
 REALISED_COLUMNS = ("grasp_id", "trial", "stable_pose", "weight_variant", "outcome", "closing_shift_mm",
-                    "contacts_at_lift", "same_links", "max_offset_mm", "follows_plan")
+                    "contacts_at_lift", *COMPARE_COLUMNS)
 
 
 def realised_metrics(executions: pd.DataFrame, candidates: pd.DataFrame, properties, hand, **metric_params
@@ -157,7 +168,9 @@ def plan_vs_execution(realised: pd.DataFrame, planned_metrics: pd.DataFrame) -> 
     DataFrame
         One row per hand: nominal executions, the share with no hand link touching at the
         lift (all, and among plans in force closure), the share whose realised contacts
-        follow the plan (same links, within :data:`MATCH_TOL`), the median and 90th
+        follow the plan (same links, within :data:`MATCH_TOL`), why the others do not (a
+        planned link not touching; an unplanned link touching; the share of planned
+        contacts on touching links within :data:`MATCH_TOL`), the median and 90th
         percentile of ``closing_shift_mm``, and the stable share.
     """
     fc = planned_metrics.set_index("grasp_id")["force_closure"]
@@ -172,6 +185,10 @@ def plan_vs_execution(realised: pd.DataFrame, planned_metrics: pd.DataFrame) -> 
             if plan_fc.any() else float("nan"),
             "same links": float(g["same_links"].mean()),
             "follow the plan (5 mm)": float(g["follows_plan"].mean()),
+            "a planned link not touching": float((g["missing_links"] > 0).mean()),
+            "an unplanned link touching": float((g["extra_links"] > 0).mean()),
+            "planned contacts within 5 mm": float(g["contacts_within_tol"].sum() / g["contacts_compared"].sum())
+            if g["contacts_compared"].sum() else float("nan"),
             "closing shift median (mm)": float(g["closing_shift_mm"].median()),
             "closing shift p90 (mm)": float(g["closing_shift_mm"].quantile(0.9)),
             "stable": float((g["outcome"] == "stable").mean()),

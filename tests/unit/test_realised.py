@@ -65,6 +65,22 @@ def test_an_offset_beyond_the_tolerance_or_a_lost_link_breaks_the_match():
     assert not compare_to_plan(_executions(cands, shift=np.array([0.006, 0.0, 0.0])), cands)["follows_plan"].any()
     lost = compare_to_plan(_executions(cands, drop_link=True), cands)
     assert not lost["same_links"].any() and lost["max_offset_mm"].isna().all()
+    # why: one planned link does not touch, nothing unplanned does, the other contacts are where planned
+    assert (lost["missing_links"] == 1).all() and (lost["extra_links"] == 0).all()
+    assert (lost["contacts_compared"] == lost["contacts_within_tol"]).all()
+    assert lost["contacts_compared"].tolist() == [2, 2, 1, 1]  # 3 and 2 planned contacts, one link lost
+    far = compare_to_plan(_executions(cands, shift=np.array([0.006, 0.0, 0.0])), cands)
+    assert far["contacts_compared"].tolist() == [3, 3, 2, 2] and (far["contacts_within_tol"] == 0).all()
+
+
+def test_an_unplanned_link_touching_is_counted_apart():
+    cands = _candidates()
+    ex = _executions(cands)
+    ex["realised_links"] = [links + ["palm"] for links in ex["realised_links"]]
+    ex["realised_points"] = [pts + [0.0, 0.0, 0.0] for pts in ex["realised_points"]]
+    cmp = compare_to_plan(ex, cands)
+    assert not cmp["same_links"].any() and (cmp["extra_links"] == 1).all() and (cmp["missing_links"] == 0).all()
+    assert cmp["contacts_within_tol"].tolist() == [3, 3, 2, 2]  # the planned ones are still where planned
 
 
 def test_realised_candidates_take_only_nominal_executions_with_their_posture():
@@ -100,6 +116,8 @@ def test_plan_vs_execution_and_auc_per_hand():
     real = pd.DataFrame({
         "hand": ["h"] * 4, "grasp_id": ["g0", "g1", "g2", "g3"], "contacts_at_lift": [3, 0, 2, 3],
         "same_links": [True, False, True, True], "follows_plan": [True, False, False, True],
+        "missing_links": [0, 3, 0, 0], "extra_links": [0, 0, 0, 1], "contacts_compared": [3, 0, 2, 3],
+        "contacts_within_tol": [3, 0, 1, 3],
         "closing_shift_mm": [1.0, 9.0, 3.0, 2.0], "outcome": ["stable", "unstable", "unstable", "stable"],
         **{m: [0.9, 0.1, 0.2, 0.8] for m in SEVEN}})
     planned = pd.DataFrame({"grasp_id": ["g0", "g1", "g2", "g3"], "force_closure": [True, True, False, True],
@@ -109,6 +127,9 @@ def test_plan_vs_execution_and_auc_per_hand():
     assert t["no contact at lift"] == pytest.approx(0.25)
     assert t["no contact at lift (force-closure plans)"] == pytest.approx(1 / 3)
     assert t["follow the plan (5 mm)"] == pytest.approx(0.5)
+    assert t["a planned link not touching"] == pytest.approx(0.25)
+    assert t["an unplanned link touching"] == pytest.approx(0.25)
+    assert t["planned contacts within 5 mm"] == pytest.approx(7 / 8)
     assert t["closing shift median (mm)"] == pytest.approx(2.5)
     auc = metric_success_auc(real, planned)
     assert (auc["auc_realised"] == 1.0).all() and (auc["auc_planned"] == 0.0).all()
