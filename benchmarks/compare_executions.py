@@ -14,7 +14,9 @@ both, how many kept their ``outcome`` and ``failure_mode`` (the ``paper`` policy
 columns) and their ``final_outcome``; the physics steps and the time inside
 ``stepSimulation`` of each run. Then whether each labelled dataset
 (``results/datasets/{dataset}.parquet``; their ``_labels`` and ``_excluded`` summaries
-are listed too, but a new summary column is not a changed label). Exit status 1 when an
+are listed too, but a new summary column is not a changed label), and per dataset whether
+the clusters of both runs kept their category and what the clusters only in B are. Exit
+status 1 when an
 ``outcome`` or ``failure_mode`` changed or a dataset's rows differ.
 """
 
@@ -79,6 +81,37 @@ def compare_runs(run_a: Path, run_b: Path) -> tuple[pd.DataFrame, dict[str, bool
     return table, datasets
 
 
+def compare_labels(run_a: Path, run_b: Path) -> pd.DataFrame:
+    """Per labelled dataset: clusters in each run, whether those in both kept their category,
+    and the category shares of the clusters in both and of those only in B (a change that
+    labels more clusters: were the new ones like the old?)."""
+    rows = []
+    for da in sorted((run_a / "results" / "datasets").glob("*.parquet")):
+        db = run_b / "results" / "datasets" / da.name
+        if da.stem.endswith(("_labels", "_excluded")) or not db.is_file():
+            continue
+        a, b = pd.read_parquet(da), pd.read_parquet(db)
+        if not {"grasp_id", "category"} <= set(a.columns) & set(b.columns):
+            continue
+        la, lb = (x.groupby("grasp_id")["category"].first() for x in (a, b))
+        both, new = la.index.intersection(lb.index), lb.index.difference(la.index)
+        row = {"dataset": da.stem, "clusters_a": len(la), "clusters_b": len(lb), "in_both": len(both),
+               "same_category": int((la[both] == lb[both]).sum()), "only_in_a": len(la.index.difference(lb.index)),
+               "only_in_b": len(new)}
+        for name, labels in (("both", lb[both]), ("only_b", lb[new])):
+            shares = labels.value_counts(normalize=True)
+            for cat in ("robust", "fragile", "futile"):
+                row[f"{cat}_{name}"] = round(float(shares.get(cat, 0.0)), 3)
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def _md(df: pd.DataFrame) -> str:
+    head = "| " + " | ".join(df.columns) + " |\n|" + "|".join("---:" if pd.api.types.is_numeric_dtype(df[c]) else "---"
+                                                           for c in df.columns) + "|\n"
+    return head + "".join("| " + " | ".join(str(v) for v in row) + " |\n" for row in df.itertuples(index=False))
+
+
 def markdown(table: pd.DataFrame, datasets: dict[str, bool]) -> str:
     t = table.copy()
     t["steps_b_over_a"] = (t["steps_b"] / t["steps_a"]).round(3)
@@ -99,9 +132,16 @@ def main(argv=None) -> int:
     table, datasets = compare_runs(args.run_a, args.run_b)
     text = markdown(table, datasets)
     print(text, end="")
+    labels = compare_labels(args.run_a, args.run_b)
+    if len(labels):
+        print("\n" + _md(labels), end="")
     if args.out:
         args.out.write_text(f"# Executions, {args.run_a} against {args.run_b}\n\n"
-                            f"`python benchmarks/compare_executions.py {args.run_a} {args.run_b}`\n\n" + text)
+                            f"`python benchmarks/compare_executions.py {args.run_a} {args.run_b}`\n\n"
+                            "## Executions\n\n" + text
+                            + ("\n## Labels\n\nClusters (candidates) of each labelled dataset in run A and B; "
+                               "`*_both`: category shares (in B) of the clusters in both runs, `*_only_b`: of those "
+                               "only in B.\n\n" + _md(labels) if len(labels) else ""))
     tot = table.iloc[-1]
     changed = tot["same_outcome"] != tot["ran_in_both"] or tot["same_failure_mode"] != tot["ran_in_both"]
     rows_differ = [k for k, v in datasets.items() if not v and not k.endswith(("_labels", "_excluded"))]

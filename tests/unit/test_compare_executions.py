@@ -47,3 +47,16 @@ def test_trials_are_matched_by_their_draw_not_their_number():
                    pd.DataFrame({**{k: [v[0]] for k, v in ident.items()}, "noise_draw": [20], "trial": [20]})])
     r = ce.compare_pair(a, b)
     assert (r["only_in_a"], r["only_in_b"], r["ran_in_both"], r["same_outcome"]) == (0, 1, 2, 2)
+
+
+def test_labels_of_clusters_in_both_runs_and_of_new_ones(tmp_path):
+    for run, rows in (("a", {"g0": "robust", "g1": "futile"}), ("b", {"g0": "robust", "g1": "fragile", "g2": "robust"})):
+        d = tmp_path / run / "results" / "datasets"
+        d.mkdir(parents=True)
+        pd.DataFrame({"grasp_id": list(rows), "category": list(rows.values())}).to_parquet(d / "sdh.parquet")
+        pd.DataFrame({"x": [1]}).to_parquet(d / "sdh_labels.parquet")  # summaries are not datasets
+    t = ce.compare_labels(tmp_path / "a", tmp_path / "b")
+    assert t["dataset"].tolist() == ["sdh"]
+    r = t.iloc[0]
+    assert (r["clusters_a"], r["clusters_b"], r["in_both"], r["same_category"], r["only_in_b"]) == (2, 3, 2, 1, 1)
+    assert (r["robust_only_b"], r["robust_both"], r["fragile_both"]) == (1.0, 0.5, 0.5)
