@@ -331,8 +331,11 @@ class _Run:
             w.set_hand_pose((start[0], start[1], start[2] + z), orn)
             w.step(pr.control_every)
             self._watch_grip("slipped_during_lift", self.tick_dt)
-        # settled already: after the lift the hand only holds, so an object that did not rise cannot rise later
-        if pr.early_exit and self.deciding() is None and not self._lifted(self.object_contacts()):
+        # the lift failed: after it the hand only holds (a tilt turns about the object's centre of mass),
+        # so an object that did not rise cannot rise later. Recorded as this trial's failure with or
+        # without early exit: the object may still drop out of the hand in the hold, which is not a
+        # failure of its own (without early exit it once became dropped_during_hold instead)
+        if self.deciding() is None and not self._lifted(self.object_contacts()):
             self.fail("not_lifted")
 
     def tilt(self) -> None:

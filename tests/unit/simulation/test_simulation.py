@@ -132,6 +132,22 @@ def test_weak_grip_holds_light_variant_but_not_heavy(box, jaw):
     assert heavy["failure_mode"] in ("slipped_during_lift", "not_lifted")
 
 
+def test_a_lift_that_fails_is_not_lifted_with_or_without_early_exit(box, jaw):
+    # 0.3 x 70 N per pad: 2 x 0.5 x 21 N of friction against 19.6 N of weight, so the pads slide
+    # up the heavy box while the hand rises and lose it in the hold. The lift failed: not_lifted in
+    # the lift, whether the trial stops there (early exit) or runs the hold (it once became
+    # dropped_during_hold without early exit, and the two modes disagreed)
+    rows = {}
+    for early in (True, False):
+        pr = Protocol.from_dict({**FAST, "grip_scale": 0.3, "early_exit": early})
+        with World(box, jaw, pr, ["heavy"]) as w:
+            rows[early] = execute(w, trial(box, "heavy", **CENTRED), 0.06)
+    for early, row in rows.items():
+        assert (row["outcome"], row["failure_mode"], row["failure_phase"]) == ("unstable", "not_lifted", "lift"), row
+        assert row["object_rise"] < 0.03  # less than half the 6 cm lift
+    assert rows[False]["last_phase"] == "hold" and rows[True]["last_phase"] == "lift"
+
+
 def test_full_grip_holds_heavy_variant(box, jaw):
     with World(box, jaw, Protocol.from_dict(FAST), ["heavy"]) as w:
         row = execute(w, trial(box, "heavy", **CENTRED), 0.06)
