@@ -28,6 +28,8 @@ from pathlib import Path
 
 import pandas as pd
 
+from graspqm.tables import markdown_table
+
 #: A trial's identity: the same perturbation draw of the same candidate in the same pose and variant
 KEY = ["grasp_id", "stable_pose", "weight_variant", "noise_draw"]
 OLD_KEY = ["grasp_id", "trial"]
@@ -106,12 +108,6 @@ def compare_labels(run_a: Path, run_b: Path) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def _md(df: pd.DataFrame) -> str:
-    head = "| " + " | ".join(df.columns) + " |\n|" + "|".join("---:" if pd.api.types.is_numeric_dtype(df[c]) else "---"
-                                                           for c in df.columns) + "|\n"
-    return head + "".join("| " + " | ".join(str(v) for v in row) + " |\n" for row in df.itertuples(index=False))
-
-
 def markdown(table: pd.DataFrame, datasets: dict[str, bool]) -> str:
     t = table.copy()
     t["steps_b_over_a"] = (t["steps_b"] / t["steps_a"]).round(3)
@@ -134,14 +130,14 @@ def main(argv=None) -> int:
     print(text, end="")
     labels = compare_labels(args.run_a, args.run_b)
     if len(labels):
-        print("\n" + _md(labels), end="")
+        print("\n" + (markdown_table(labels) + "\n"), end="")
     if args.out:
         args.out.write_text(f"# Executions, {args.run_a} against {args.run_b}\n\n"
                             f"`python benchmarks/compare_executions.py {args.run_a} {args.run_b}`\n\n"
                             "## Executions\n\n" + text
                             + ("\n## Labels\n\nClusters (candidates) of each labelled dataset in run A and B; "
                                "`*_both`: category shares (in B) of the clusters in both runs, `*_only_b`: of those "
-                               "only in B.\n\n" + _md(labels) if len(labels) else ""))
+                               "only in B.\n\n" + (markdown_table(labels) + "\n") if len(labels) else ""))
     tot = table.iloc[-1]
     changed = tot["same_outcome"] != tot["ran_in_both"] or tot["same_failure_mode"] != tot["ran_in_both"]
     rows_differ = [k for k, v in datasets.items() if not v and not k.endswith(("_labels", "_excluded"))]

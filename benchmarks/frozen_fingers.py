@@ -39,6 +39,7 @@ from graspqm.hands import load_hand  # noqa: E402
 from graspqm.objects import load_object  # noqa: E402
 from graspqm.planning.closing_rule import make_rule  # noqa: E402
 from graspqm.simulation import Protocol, World  # noqa: E402
+from graspqm.tables import markdown_table  # noqa: E402
 
 TABLE_TOL = 0.002  # m
 
@@ -96,9 +97,7 @@ def main(argv=None) -> int:
     df = pd.DataFrame(rows)
     commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip()
-    head = "| " + " | ".join(df.columns) + " |\n|" + "|".join("---" if c in ("hand", "object") else "---:"
-                                                           for c in df.columns) + "|\n"
-    table = head + "".join("| " + " | ".join(str(v) for v in r) + " |\n" for r in df.itertuples(index=False))
+    table = markdown_table(df) + "\n"
     text = (f"# Fingers left open by another pose's table\n\n`python benchmarks/frozen_fingers.py {args.results}` "
             f"(script at {commit}); nominal executions, one per candidate.\n\n" + table)
     print(text)
