@@ -106,12 +106,14 @@ class GraspResult:
     """Closing at given poses: ``q_final`` (k, n_q); ``contacts`` per grasp a tuple
     (points (n, 3), inward normals (n, 3), links (n,)) in the object frame;
     ``penetrating`` (k,) bool (deeper than ``max_penetration`` or a link inside);
-    ``frames`` link frames (palm frame) after closing."""
+    ``frames`` link frames (palm frame) after closing; ``on_table`` (k,) bool, the table of
+    ``pose`` stopped a link."""
 
     q_final: np.ndarray
     contacts: list
     penetrating: np.ndarray
     frames: dict
+    on_table: np.ndarray
 
 
 class CandidateSampler(ApproachMixin, FeasibilityMixin):
@@ -373,18 +375,27 @@ class CandidateSampler(ApproachMixin, FeasibilityMixin):
         t_grasp = np.where(paired[idx], hit[idx], np.maximum(hit[idx] - draw.backoff[idx], 0.0))
         x_grasp = x0[idx] + t_grasp[:, None] * draw.approach[idx]
         T_op = pose_matrix(R[idx], x_grasp)  # palm -> object at the grasp
+        fo = {ln: frames[ln][idx] for ln in self.links}
+        open_clear = self.feasibility(T_op, fo, fo)  # (k, poses): the open hand's sweep clears the table
         if p.require_feasible:
             # Cheap first: the open hand's sweep alone already hits the table in every pose,
             # whatever the closing does; skip closing those.
-            fo = {ln: frames[ln][idx] for ln in self.links}
-            reachable = self.feasibility(T_op, fo, fo).any(axis=1)
+            reachable = open_clear.any(axis=1)
             outcome[idx[~reachable]] = "infeasible_in_every_pose"
-            idx, x_grasp, T_op = idx[reachable], x_grasp[reachable], T_op[reachable]
+            idx, x_grasp, T_op, open_clear = idx[reachable], x_grasp[reachable], T_op[reachable], open_clear[reachable]
             if idx.size == 0:
                 return [], outcome
+        # The table that stops the fingers while closing: the drawn pose's, or, where the open hand
+        # does not clear it there, the first pose's whose table it clears.
+        drawn = draw.pose[idx].astype(int)
+        if open_clear.shape[1]:
+            ok_drawn = open_clear[np.arange(len(idx)), drawn]
+            table_pose = np.where(ok_drawn | ~open_clear.any(axis=1), drawn, open_clear.argmax(axis=1))
+        else:
+            table_pose = drawn
         stopped = blocked[idx]
         outcome[idx[stopped]] = "family_not_met"
-        idx, x_grasp, T_op = idx[~stopped], x_grasp[~stopped], T_op[~stopped]
+        idx, x_grasp, T_op, table_pose = idx[~stopped], x_grasp[~stopped], T_op[~stopped], table_pose[~stopped]
         if idx.size == 0:
             return [], outcome
         # Closing cannot make contacts with links that cannot reach the object: with fewer
@@ -394,10 +405,11 @@ class CandidateSampler(ApproachMixin, FeasibilityMixin):
         count, reach = self.reachable_contacts(T_op, q_open[idx], fo)
         few0 = count < 2
         outcome[idx[few0]] = "too_few_contacts"
-        idx, x_grasp, T_op, reach = idx[~few0], x_grasp[~few0], T_op[~few0], reach[~few0]
+        idx, x_grasp, T_op, reach, table_pose = (idx[~few0], x_grasp[~few0], T_op[~few0], reach[~few0],
+                                                 table_pose[~few0])
         if idx.size == 0:
             return [], outcome
-        res = self.grasp(T_op, q_open[idx], reach, draw.pose[idx] if p.table_stops_fingers else None)
+        res = self.grasp(T_op, q_open[idx], reach, table_pose if p.table_stops_fingers else None)
         q_final, contacts = res.q_final, res.contacts
         n_c = np.array([len(c[2]) for c in contacts])
         bad = res.penetrating
@@ -417,6 +429,11 @@ class CandidateSampler(ApproachMixin, FeasibilityMixin):
         ok &= ~nopalm
         fo = {ln: frames[ln][idx] for ln in self.links}
         feasible = self.feasibility(T_op, fo, res.frames)
+        # A grasp a table stopped is that pose's only: in another pose the physics closes the
+        # stopped finger on, to another grasp than the planned one.
+        table_pose = np.where(res.on_table, table_pose, -1)
+        if feasible.shape[1]:
+            feasible &= (table_pose[:, None] < 0) | (np.arange(feasible.shape[1]) == table_pose[:, None])
         if p.require_feasible:  # the paper's step 3: only a candidate the robot could try is selected
             nowhere = ok & ~feasible.any(axis=1)
             outcome[idx[nowhere]] = "infeasible_in_every_pose"
@@ -440,6 +457,7 @@ class CandidateSampler(ApproachMixin, FeasibilityMixin):
                 "contact_points": pts.ravel().tolist(), "contact_normals": nrm.ravel().tolist(),
                 "contact_links": list(lks),
                 "feasible": feasible[r].tolist(), "n_feasible": int(feasible[r].sum()),
+                "table_pose": int(table_pose[r]),
             })
             rows.append(row)
         return rows, outcome
@@ -515,8 +533,8 @@ class CandidateSampler(ApproachMixin, FeasibilityMixin):
         reach : (k, links) bool, optional
             Which finger links can reach the object (see ClosingStrategy.close).
         pose : (k,) int, optional
-            Index of the stable pose whose table stops the fingers while closing (the one the
-            attempt's approach was drawn for); none: only the object stops them.
+            Index of the stable pose whose table stops the fingers while closing; none: only
+            the object stops them.
 
         Returns
         -------
@@ -565,7 +583,7 @@ class CandidateSampler(ApproachMixin, FeasibilityMixin):
                 contacts.append(merge_contacts(np.array(pts), np.array(nrm), lks, p.merge_radius))
             else:
                 contacts.append((np.zeros((0, 3)), np.zeros((0, 3)), []))
-        return GraspResult(closed.q, contacts, deep | inside, frames_f)
+        return GraspResult(closed.q, contacts, deep | inside, frames_f, closed.on_table)
 
 
 def sample_candidates(hand, obj, n_accepted: int = 100, seed: int = 0, params: SamplerParams | None = None,
@@ -648,7 +666,7 @@ def sample_candidates(hand, obj, n_accepted: int = 100, seed: int = 0, params: S
 _COLUMNS = ["grasp_id", "candidate", "hand", "object", "px", "py", "pz", "qx", "qy", "qz", "qw", "standoff",
             "q_open", "q_final"]
 _TAIL = ["family", "roll", "source", "n_contacts", "contact_points", "contact_normals", "contact_links", "feasible",
-         "n_feasible"]
+         "n_feasible", "table_pose"]
 
 
 def _table(rows: list[dict], hand, obj, pre_dofs: list[str]) -> pd.DataFrame:
@@ -660,6 +678,6 @@ def _table(rows: list[dict], hand, obj, pre_dofs: list[str]) -> pd.DataFrame:
     df.insert(0, "candidate", np.arange(n, dtype=np.int64))
     df.insert(0, "grasp_id", [f"{hand.name}:{obj.name}:{i:05d}" for i in range(n)])
     df = df[cols]
-    for c in ("n_contacts", "n_feasible"):
+    for c in ("n_contacts", "n_feasible", "table_pose"):
         df[c] = df[c].astype(np.int64)
     return df

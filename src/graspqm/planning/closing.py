@@ -111,11 +111,14 @@ class Sweep:
 @dataclass
 class ClosingResult:
     """``q`` (g, n_q) joint values after closing; ``iterations`` (g,) advancement rounds used;
-    ``touched`` (g, n_links) bool, per finger link in :attr:`ClosingStrategy.link_order`."""
+    ``touched`` (g, n_links) bool, per finger link in :attr:`ClosingStrategy.link_order`;
+    ``on_table`` (g,) bool, a link stopped within ``tol`` of the candidate's table (only
+    with ``tables``)."""
 
     q: np.ndarray
     iterations: np.ndarray
     touched: np.ndarray
+    on_table: np.ndarray
 
 
 @dataclass
@@ -401,6 +404,7 @@ class ClosingStrategy:
             active.append((ch.rates != 0) & (room > 1e-12))
         offsets = np.cumsum([0] + [len(ch.links) for ch in self.chains])
         touched = np.zeros((g, offsets[-1]), dtype=bool)
+        on_table = np.zeros(g, dtype=bool)
         reach = np.ones((g, offsets[-1]), dtype=bool) if reach is None else np.asarray(reach, dtype=bool)
         iterations = np.zeros(g, dtype=int)
         # Last conservative state of a finger whose last step was a guess: (q of its joints, distances).
@@ -417,8 +421,8 @@ class ClosingStrategy:
                     if active[f][c].any():
                         self._advance(c, f, ch, r, frames, q, active, touched, offsets, saved, collider,
                                       reach[c, offsets[f]:offsets[f + 1]],
-                                      None if tables is None else tables[c])
-        return ClosingResult(q, iterations, touched)
+                                      None if tables is None else tables[c], on_table)
+        return ClosingResult(q, iterations, touched, on_table)
 
     def _plan(self, f: int, ch: Chain, act: np.ndarray) -> _StepPlan:
         key = (f, act.tobytes())
@@ -433,10 +437,11 @@ class ClosingStrategy:
         return plan
 
     def _advance(self, c, f, ch, r, frames, q, active, touched, offsets, saved, collider, reach,
-                 table=None) -> None:
+                 table=None, on_table=None) -> None:
         """One round for finger ``f`` of candidate ``c``: measure (the links in ``reach``),
-        detect touches, step. Scalar Python on purpose: a finger has two or three joints
-        and links, where numpy's per-call cost would dominate."""
+        detect touches (``on_table[c]`` set when the table stops a link), step. Scalar
+        Python on purpose: a finger has two or three joints and links, where numpy's
+        per-call cost would dominate."""
         act = active[f][c]
         plan = now = self._plan(f, ch, act)
         n_l = len(ch.links)
@@ -447,6 +452,7 @@ class ClosingStrategy:
             if geo is None:
                 continue
             F = frames[ch.links[k]][r]
+            table_h = math.inf
             if table is not None:
                 # the table: the lowest hull vertex's height; a guess that went under it is undone
                 V = geo.vertices @ F[:3, :3].T + F[:3, 3]
@@ -456,11 +462,12 @@ class ClosingStrategy:
                     q[c, ch.q_index], dist = saved.pop((c, f))
                     self._step(c, f, ch, q, act, dist, None, active)
                     return
-                dist[k] = max(float(h[low]), 0.0)
+                dist[k] = table_h = max(float(h[low]), 0.0)
                 normal_speed[k] = -float(table[:3] @ self._point_velocity(ch, now.movers[k], V[low], frames, r))
             if not reach[k]:
                 if dist[k] <= self.tol:
                     touched[c, offsets[f] + k] = True
+                    on_table[c] = True
                     act = self.on_touch(ch, k, act)
                     now = self._plan(f, ch, act)
                 continue
@@ -482,6 +489,8 @@ class ClosingStrategy:
                     normal_speed[k] = n @ self._point_velocity(ch, now.movers[k], prox.link_point, frames, r)
             if dist[k] <= self.tol:
                 touched[c, offsets[f] + k] = True
+                if table_h <= self.tol:
+                    on_table[c] = True
                 act = self.on_touch(ch, k, act)
                 now = self._plan(f, ch, act)  # the links measured stay those of the round's start
         saved.pop((c, f), None)

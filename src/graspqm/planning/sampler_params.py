@@ -44,8 +44,10 @@ class SamplerParams:
         counts; earlier, the attempt is rejected (``family_not_met``).
     table_stops_fingers : bool
         While closing, a finger link stops at the table of the pose the attempt was drawn
-        for, as at the object (the physics' fingers stall there); off: only the object stops
-        them and a finger that would pass under the table makes the pose infeasible.
+        for (or, where the open hand does not clear that one, of the first pose whose table
+        it clears), as at the object (the physics' fingers stall there); a candidate a table
+        stopped is feasible in that pose only. Off: only the object stops them and a finger
+        that would pass under the table makes the pose infeasible.
     free_redraws : int
         A line on which the open hand meets the table in every stable pose, or misses the
         object, is drawn again (same family) up to this many times before it counts as an

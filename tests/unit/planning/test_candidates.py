@@ -214,7 +214,39 @@ def test_feasible_poses_clear_the_table_and_infeasible_ones_do_not(runs):
         for s, sp in enumerate(obj.properties.stable_poses):
             z = pts @ sp.transform[2, :3] + sp.transform[2, 3]
             assert np.all(z[feasible[:, s]].min(axis=1) >= 0.0)
-            assert np.all(z[~feasible[:, s]].min(axis=1) < 1e-3)
+            # infeasible: the hand is under the clearance, or another pose's table stopped a finger
+            other_table = (df.table_pose.to_numpy() >= 0) & (df.table_pose.to_numpy() != s)
+            assert np.all((z[~feasible[:, s]].min(axis=1) < 1e-3) | other_table[~feasible[:, s]])
+
+
+@pytest.mark.parametrize("hand_name, obj_name", [("sdh", "toaster_001"), ("barrett", "bottle_050")])
+def test_closing_at_the_table_of_any_feasible_pose_gives_the_planned_grasp(hands, hand_name, obj_name):
+    """Plan = execution across poses: the physics closes the fingers against the table of the pose
+    it executes in, so a candidate is feasible only in poses whose table leaves its closing as
+    planned; the one a table stopped is feasible in that pose alone, and without that table it
+    closes further."""
+    hand, obj = hands[hand_name], _standin(obj_name)
+    df, _ = sample_candidates(hand, obj, 60, seed=0)
+    s = CandidateSampler(hand, obj, SamplerParams())
+    T_op = _palm_poses(df)
+    q_open = np.stack(df.q_open.map(np.asarray).tolist())
+    q_final = np.stack(df.q_final.map(np.asarray).tolist())
+    feasible = np.stack(df.feasible.map(np.asarray).tolist())
+    checked = 0
+    for pose in range(feasible.shape[1]):
+        rows = np.flatnonzero(feasible[:, pose])
+        if rows.size:
+            res = s.grasp(T_op[rows], q_open[rows], None, np.full(rows.size, pose))
+            # to the stop tolerance: touch_tol (0.5 mm) over a lever of about 0.1 m
+            np.testing.assert_allclose(res.q_final, q_final[rows], atol=2e-3)
+            checked += rows.size
+    assert checked >= len(df)  # every candidate is feasible somewhere
+    stopped = np.flatnonzero(df.table_pose.to_numpy() >= 0)
+    assert stopped.size, "no candidate of this sample met a table: the test checks nothing"
+    assert (feasible[stopped].sum(axis=1) == 1).all()
+    assert feasible[stopped, df.table_pose.to_numpy()[stopped]].all()
+    free = s.grasp(T_op[stopped], q_open[stopped])
+    assert (np.abs(free.q_final - q_final[stopped]).max(axis=1) > 1e-3).all()
 
 
 def test_chunks_follow_the_acceptance_and_never_pass_max_attempts(hands):
