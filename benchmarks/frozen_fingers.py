@@ -13,7 +13,10 @@ hand x object: candidates with a nominal execution; those with a finger the plan
 at ``q_open``; of those fingers, the share lying within 2 mm of (or under) the table of a
 stable pose other than the executed one at ``q_open`` (pybullet distances to the table
 plane, the hand placed at the candidate's pose in the settled object's frame); and the
-share that touches the object at the lift in the nominal execution.
+share that touches the object at the lift in the nominal execution; the share whose link
+is in the plan's contacts already (a finger touching at the grasp pose does not move:
+plan and physics agree), and the share of candidates a table stopped (``table_pose``,
+executed in that pose only).
 
 Usage::
 
@@ -54,7 +57,7 @@ def pair_rows(results: Path, config: dict, hand_name: str, obj_name: str) -> dic
     ex = ex[ex["nominal"] & (ex["outcome"] != "excluded")].drop_duplicates("grasp_id")
     variant = list(config["hands"][hand_name]["objects"][obj_name])[0]
     protocol = Protocol.from_dict((config.get("simulation") or {}).get("protocol"))
-    n_frozen_cands = n_fingers = n_other_table = n_touch = 0
+    n_frozen_cands = n_fingers = n_other_table = n_touch = n_planned = n_stopped = 0
     with World(obj, hand, protocol, [variant]) as w:
         index = {n: i for i, n in w.link_name.items()}
         for r in ex.itertuples():
@@ -65,6 +68,8 @@ def pair_rows(results: Path, config: dict, hand_name: str, obj_name: str) -> dic
             for f in frozen:
                 n_fingers += 1
                 n_touch += any(ln in r.realised_links for ln in f.links)
+                n_planned += any(ln in c.contact_links for ln in f.links)
+                n_stopped += int(getattr(c, "table_pose", -1)) >= 0
                 for pid in poses:
                     rest = w.rest(pid, variant)
                     if pid == r.stable_pose or not rest.ok:
@@ -82,7 +87,9 @@ def pair_rows(results: Path, config: dict, hand_name: str, obj_name: str) -> dic
     return {"hand": hand_name, "object": obj_name, "candidates": len(ex), "with_a_finger_left_open": n_frozen_cands,
             "share": round(n_frozen_cands / max(len(ex), 1), 3), "fingers_left_open": n_fingers,
             "at_another_poses_table": round(n_other_table / max(n_fingers, 1), 3),
-            "touching_the_object_in_physics": round(n_touch / max(n_fingers, 1), 3)}
+            "touching_the_object_in_physics": round(n_touch / max(n_fingers, 1), 3),
+            "in_planned_contact": round(n_planned / max(n_fingers, 1), 3),
+            "stopped_by_its_table": round(n_stopped / max(n_fingers, 1), 3)}
 
 
 def main(argv=None) -> int:
