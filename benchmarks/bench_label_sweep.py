@@ -39,6 +39,7 @@ def main(argv=None) -> pd.DataFrame:
     from graspqm.hands import load_hand
     from graspqm.labels import CATEGORIES, label_clusters
     from graspqm.objects import load_object
+    from graspqm.perturbations import Perturbations
     from graspqm.tables import markdown_table
     from graspqm.simulation.shard import run_shard
 
@@ -55,6 +56,7 @@ def main(argv=None) -> pd.DataFrame:
     sim = cfg.get("simulation", {})
     protocol = dict(sim.get("protocol", {}))
     pert = dict(sim.get("perturbations", {}))
+    parsed = Perturbations.from_dict(pert, str(args.configfile))  # the labels count to the shard's own min_votes
     policy = sim.get("exclusion_policy", "paper")
     hand_cfg = cfg["hands"][args.hand]
     side = Path(hand_cfg["sidecar"])
@@ -75,8 +77,7 @@ def main(argv=None) -> pd.DataFrame:
         wall = time.perf_counter() - t0
         n_phys = int((ex["failure_mode"] != "infeasible_pose").sum())
         for pol in ("paper", "outcome"):
-            lab = label_clusters(ex, policy=pol, min_votes=pert.get("min_votes", 1),
-                                 settle_fragile=pert.get("settle_fragile", False))
+            lab = label_clusters(ex, policy=pol, min_votes=parsed.min_votes, settle_fragile=parsed.settle_fragile)
             cat = lab.drop_duplicates("grasp_id").set_index("grasp_id")["category"]
             labels[(name, pol)] = cat
             base = labels.get(("as configured", pol))

@@ -37,6 +37,10 @@ from graspqm.tables import markdown_table  # noqa: E402
 from graspqm.simulation import run_shard  # noqa: E402
 
 PAIRS = [("barrett", "bottle_050"), ("barrett", "toaster_001"), ("sdh", "camera_015"), ("sdh", "bowl_022")]
+#: The nominal draw alone: one draw per (stable pose, variant), no redraws, the untilted hold (the
+#: perturbations' defaults are the study's: redraws to 8 votes, up to 48 draws, tilts 0, 45, 90).
+NOMINAL_ONLY = {"pose_noise": {"samples": 1}, "nominal_first": True, "min_votes": 1, "max_draws": 0,
+                "gravity_tilts_deg": [0]}
 
 
 def main(argv=None) -> int:
@@ -60,7 +64,7 @@ def main(argv=None) -> int:
             t0 = time.perf_counter()
             ex = run_shard(cands, load_object(args.results / "objects" / obj_name),
                            load_hand(REPO / cfg["hands"][hand_name]["sidecar"]), [variant], 0, 1, protocol,
-                           {"pose_noise": {"samples": 1}, "nominal_first": True}, cfg["seed"])
+                           NOMINAL_ONLY, cfg["seed"])
             ok = ex[ex["outcome"] != "excluded"]
             cmp = compare_to_plan(ok, cands)
             rows.append({"grip_travel": travel, "hand": hand_name, "object": obj_name, "executions": len(ok),

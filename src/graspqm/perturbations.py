@@ -70,18 +70,19 @@ class Perturbations:
         Stop drawing once the cluster has a stable and an unstable vote (it is Fragile
         whatever follows), even below ``min_votes``.
 
-    The defaults are the smallest plan (one draw, one tilt); the workflow's are the schema's
-    (the paper's study: 2 samples, 8 votes, up to 16 draws, tilts 0, 45, 90).
+    The defaults are the schema's (``workflow/schemas/config.schema.yaml``, the paper's study:
+    2 samples, 8 votes, up to 48 draws, tilts 0, 45, 90), so a library call without a config
+    plans what the workflow does; ``tests/unit/test_config.py`` checks they stay equal.
     """
 
-    samples: int = setting(1, low=1, section="pose_noise")
+    samples: int = setting(2, low=1, section="pose_noise")
     translation_m: float = setting(0.005, section="pose_noise")
     rotation_rad: float = setting(math.radians(5.0), unit="deg", section="pose_noise")
     friction_rel_sigma: float = 0.0
     nominal_first: bool = True
-    min_votes: int = setting(1, low=1)
-    max_draws: int = 0
-    gravity_tilts_deg: tuple = setting((0.0,), high=180.0)
+    min_votes: int = setting(8, low=1)
+    max_draws: int = 48
+    gravity_tilts_deg: tuple = setting((0.0, 45.0, 90.0), high=180.0)
     settle_fragile: bool = False
 
     @property
@@ -99,7 +100,7 @@ class Perturbations:
         """From the config's ``simulation.perturbations`` (:func:`graspqm.config.parse_section`)::
 
             {pose_noise: {samples: K, translation_m: 0.005, rotation_deg: 5},
-             friction_rel_sigma: 0, nominal_first: true, min_votes: 8, max_draws: 16, ...}
+             friction_rel_sigma: 0, nominal_first: true, min_votes: 8, max_draws: 48, ...}
 
         Raises
         ------

@@ -1,4 +1,4 @@
-"""graspqm.config: one config section -> one dataclass; and the schema's defaults against the dataclasses'."""
+"""graspqm.config: one config section -> one dataclass; and every schema default equal to the dataclass default."""
 
 import dataclasses
 import math
@@ -96,15 +96,10 @@ def test_bad_values_name_the_key(d, key, problem):
 SECTIONS = {("simulation", "protocol"): Protocol, ("simulation", "perturbations"): Perturbations,
             ("candidates",): SamplerParams}
 
-#: Keys whose schema default differs from the dataclass's (the workflow runs the schema's; a library
-#: call without a config, the dataclass's), with the dataclass's: the smallest plan, where the schema
-#: has the paper's study (its values are the schema's to change). Kept as they are; this must only shrink.
-KNOWN_DIFFERENT = {
-    ("simulation", "perturbations", "pose_noise", "samples"): 1,
-    ("simulation", "perturbations", "min_votes"): 1,
-    ("simulation", "perturbations", "max_draws"): 0,
-    ("simulation", "perturbations", "gravity_tilts_deg"): [0.0],
-}
+#: Keys whose schema default differs from the dataclass's: none. The schema holds the defaults and the
+#: dataclasses repeat them, so a library call without a config runs the study the workflow runs; a
+#: default changed in one place only fails here. Keep it empty.
+KNOWN_DIFFERENT = {}
 
 
 def _schema_defaults(node, path):
@@ -122,7 +117,7 @@ def _at(tree, keys):
     return tree
 
 
-def test_every_schema_key_is_a_config_key_and_its_default_the_dataclasses():
+def test_every_schema_key_is_a_config_key_and_every_schema_default_equals_the_dataclass_default():
     schema = yaml.safe_load((REPO / "workflow/schemas/config.schema.yaml").read_text())
     different = {}
     for where, cls in SECTIONS.items():
@@ -137,4 +132,4 @@ def test_every_schema_key_is_a_config_key_and_its_default_the_dataclasses():
             same = default == pytest.approx(value, rel=1e-12) if isinstance(value, float) else default == value
             if not same:
                 different[path] = value
-    assert different == KNOWN_DIFFERENT
+    assert different == KNOWN_DIFFERENT, f"schema default != dataclass default (the dataclass's shown): {different}"

@@ -11,10 +11,14 @@ from graspqm.errors import InputError
 from graspqm.perturbations import NOISE_COLUMNS, PLAN_COLUMNS, Perturbations, plan_trials
 
 VARIANTS = {"light": 0.5, "heavy": 0.4}
+#: The planned draws alone (no redraws, so the draws cap is ``samples``: trial = slot x samples + k) and
+#: one tilt (0 deg): the plans these tests pin. Each test gives its own ``pose_noise``; left out, the
+#: defaults (the schema's study) would add redraws to 8 votes, up to 48 draws, over tilts 0, 45, 90.
+NO_REDRAWS = {"min_votes": 1, "max_draws": 0, "gravity_tilts_deg": [0]}
 
 
 def test_plan_has_every_pose_variant_and_sample_per_candidate():
-    plan = plan_trials(["a", "b"], [0, 1, 2], VARIANTS, {"pose_noise": {"samples": 4}}, seed=1)
+    plan = plan_trials(["a", "b"], [0, 1, 2], VARIANTS, {**NO_REDRAWS, "pose_noise": {"samples": 4}}, seed=1)
     assert list(plan.columns) == list(PLAN_COLUMNS)
     assert len(plan) == 2 * 3 * 2 * 4
     a = plan[plan["grasp_id"] == "a"]
@@ -24,18 +28,20 @@ def test_plan_has_every_pose_variant_and_sample_per_candidate():
 
 
 def test_first_sample_is_nominal_unless_switched_off():
-    plan = plan_trials(["a"], [0, 1], VARIANTS, {"pose_noise": {"samples": 3}, "friction_rel_sigma": 0.2}, seed=1)
+    plan = plan_trials(["a"], [0, 1], VARIANTS, {**NO_REDRAWS, "pose_noise": {"samples": 3}, "friction_rel_sigma": 0.2},
+                       seed=1)
     first = plan[plan["trial"] % 3 == 0]
     assert (first[list(NOISE_COLUMNS)] == 0).all().all()
     assert np.allclose(first["friction"], first["weight_variant"].map(VARIANTS))
     rest = plan[plan["trial"] % 3 != 0]
     assert (rest[list(NOISE_COLUMNS)] != 0).all().all()
-    off = plan_trials(["a"], [0, 1], VARIANTS, {"pose_noise": {"samples": 3}, "nominal_first": False}, seed=1)
+    off = plan_trials(["a"], [0, 1], VARIANTS, {**NO_REDRAWS, "pose_noise": {"samples": 3}, "nominal_first": False},
+                      seed=1)
     assert (off[list(NOISE_COLUMNS)] != 0).all().all()
 
 
 def test_trial_streams_do_not_depend_on_other_candidates_or_their_order():
-    pert = {"pose_noise": {"samples": 2}, "friction_rel_sigma": 0.1}
+    pert = {**NO_REDRAWS, "pose_noise": {"samples": 2}, "friction_rel_sigma": 0.1}
     ab = plan_trials(["a", "b"], [0], VARIANTS, pert, seed=5)
     ba = plan_trials(["b"], [0], VARIANTS, pert, seed=5)
     cols = list(NOISE_COLUMNS) + ["friction"]
@@ -45,8 +51,8 @@ def test_trial_streams_do_not_depend_on_other_candidates_or_their_order():
 
 
 def test_noise_has_the_configured_sigmas():
-    pert = {"pose_noise": {"samples": 500, "translation_m": 0.004, "rotation_deg": 3.0}, "nominal_first": False,
-            "friction_rel_sigma": 0.1}
+    pert = {**NO_REDRAWS, "pose_noise": {"samples": 500, "translation_m": 0.004, "rotation_deg": 3.0},
+            "nominal_first": False, "friction_rel_sigma": 0.1}
     plan = plan_trials(["a", "b"], [0], {"standard": 0.5}, pert, seed=2)
     assert plan[["noise_dx", "noise_dy", "noise_dz"]].to_numpy().std() == pytest.approx(0.004, rel=0.05)
     assert plan[["noise_rx", "noise_ry", "noise_rz"]].to_numpy().std() == pytest.approx(math.radians(3), rel=0.05)
@@ -65,7 +71,7 @@ def test_bad_perturbation_config_names_the_key():
 
 
 def test_common_random_numbers_every_variant_and_tilt_of_a_draw_has_the_same_noise():
-    pert = {"pose_noise": {"samples": 6}, "friction_rel_sigma": 0.1, "gravity_tilts_deg": [0, 45, 90]}
+    pert = {**NO_REDRAWS, "pose_noise": {"samples": 6}, "friction_rel_sigma": 0.1, "gravity_tilts_deg": [0, 45, 90]}
     plan = plan_trials(["a"], [0, 1], VARIANTS, pert, seed=3)
     cols = list(NOISE_COLUMNS)
     for (pose, k), g in plan.groupby(["stable_pose", "noise_draw"]):
@@ -82,7 +88,7 @@ def test_common_random_numbers_every_variant_and_tilt_of_a_draw_has_the_same_noi
 
 
 def test_redraws_continue_the_streams_whatever_else_is_planned():
-    pert = Perturbations.from_dict({"pose_noise": {"samples": 2}, "max_draws": 6})
+    pert = Perturbations.from_dict({**NO_REDRAWS, "pose_noise": {"samples": 2}, "max_draws": 6})
     base = plan_trials(["a"], [0], VARIANTS, pert, seed=4)
     redraw = plan_trials(["a"], [0], VARIANTS, pert, seed=4, draws=[4])
     alone = plan_trials(["a"], [0], {"heavy": 0.4}, pert, seed=4, draws=[4])
@@ -92,7 +98,7 @@ def test_redraws_continue_the_streams_whatever_else_is_planned():
     # trial numbers leave room for every draw: unique over the planned draws and the redraws
     every = plan_trials(["a"], [0, 1], VARIANTS, pert, seed=4, draws=range(6))
     assert every["trial"].is_unique and every["trial"].max() == 2 * 2 * 6 - 1
-    assert (redraw["gravity_tilt_deg"] == 0.0).all()  # one tilt configured by default
+    assert (redraw["gravity_tilt_deg"] == 0.0).all()  # one tilt configured (NO_REDRAWS)
 
 
 @pytest.mark.parametrize("d, key", [

@@ -38,6 +38,10 @@ SIDE = 0.05  # m, the box's edge
 LIGHT, HEAVY = 0.1, 2.0  # kg
 #: short lift and hold: enough to tell held from dropped
 FAST = {"hold_seconds": 0.5, "lift_height": 0.06, "lift_speed": 0.2}
+#: One draw per (stable pose, variant), no redraws, one tilt (0 deg): the shards these tests pin. The
+#: defaults (the schema's study) draw on to 8 votes, up to 48 draws, over tilts 0, 45, 90. Merged with
+#: a test's own keys: ``{**ONE_DRAW, "pose_noise": {**ONE_DRAW["pose_noise"], ...}, ...}``.
+ONE_DRAW = {"pose_noise": {"samples": 1}, "min_votes": 1, "max_draws": 0, "gravity_tilts_deg": [0]}
 
 
 @pytest.fixture(scope="module")
@@ -178,7 +182,7 @@ def test_object_that_does_not_rest_in_its_pose_is_excluded(box, jaw):
 def test_infeasible_pose_gives_excluded_execution_without_physics(box, jaw):
     n_poses = len(box.properties.stable_poses)
     cands = candidates(box, n=1, feasible=[False, True] + [False] * (n_poses - 2))
-    df = run_shard(cands, box, jaw, ["light"], 0, 1, {**FAST, "early_exit": True}, {"pose_noise": {"samples": 1}}, 3)
+    df = run_shard(cands, box, jaw, ["light"], 0, 1, {**FAST, "early_exit": True}, ONE_DRAW, 3)
     assert len(df) == n_poses
     first = df[df["stable_pose"] == 0].iloc[0]
     assert (first["outcome"], first["failure_mode"], first["steps"]) == ("excluded", "infeasible_pose", 0)
@@ -189,7 +193,8 @@ def test_infeasible_pose_gives_excluded_execution_without_physics(box, jaw):
 
 def test_shard_run_twice_gives_identical_rows(box, jaw):
     cands = candidates(box, n=4)
-    args = (box, jaw, ["light", "heavy"], 1, 2, FAST, {"pose_noise": {"samples": 2, "translation_m": 0.003}}, 11)
+    pert = {**ONE_DRAW, "pose_noise": {**ONE_DRAW["pose_noise"], "samples": 2, "translation_m": 0.003}}
+    args = (box, jaw, ["light", "heavy"], 1, 2, FAST, pert, 11)
     a = run_shard(cands, *args)
     b = run_shard(cands, *args)
     assert list(a.columns) == list(EXECUTION_COLUMNS)
@@ -270,7 +275,7 @@ def test_early_exit_stops_a_dropped_trial_sooner_with_the_same_outcome(box, jaw)
 
 def test_gather_names_missing_shards_and_candidates(box, jaw, tmp_path):
     cands = candidates(box, n=3)
-    shards = [run_shard(cands, box, jaw, ["light"], k, 2, {**FAST, "early_exit": True}, None, 1) for k in range(2)]
+    shards = [run_shard(cands, box, jaw, ["light"], k, 2, {**FAST, "early_exit": True}, ONE_DRAW, 1) for k in range(2)]
     for k, df in enumerate(shards):
         df.to_parquet(tmp_path / f"{k}-of-2.parquet")
     files = [tmp_path / f"{k}-of-2.parquet" for k in range(2)]
@@ -497,7 +502,8 @@ def test_noisy_trials_run_on_only_in_the_rounds_the_outcome_policy_counts(box, j
     # every trial of this candidate collides on the approach: no paper vote, so it draws up to max_draws
     pos, quat = palm_pose(box, height=CENTRED["height"], x=0.035)
     cands[["px", "py", "pz", "qx", "qy", "qz", "qw"]] = [[*pos, *quat]]
-    pert = {"pose_noise": {"samples": 1, "translation_m": 0.002}, "min_votes": 3, "max_draws": 6}
+    pert = {**ONE_DRAW, "pose_noise": {**ONE_DRAW["pose_noise"], "translation_m": 0.002}, "min_votes": 3,
+            "max_draws": 6}
     ex = run_shard(cands, box, jaw, ["light"], 0, 1, FAST, pert, 5)
     ran = ex[ex["failure_mode"] != "infeasible_pose"].set_index("noise_draw")
     assert list(ran.index) == [0, 1, 2, 3, 4, 5] and set(ran["outcome"]) == {"excluded"}
