@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import platform
-import subprocess
 import sys
 from pathlib import Path
 
@@ -36,6 +35,7 @@ from graspqm.objects import load_object  # noqa: E402
 from graspqm.realised import MATCH_TOL  # noqa: E402
 from graspqm.simulation import World, run_shard  # noqa: E402
 from graspqm.tables import markdown_table  # noqa: E402
+from graspqm.tracking import git_commit  # noqa: E402
 
 #: The nominal draw alone (see bench_plan_vs_execution.py).
 NOMINAL_ONLY = {"pose_noise": {"samples": 1}, "nominal_first": True, "min_votes": 1, "max_draws": 0,
@@ -106,8 +106,7 @@ def main(argv=None) -> int:
         rows = [pair_row(args.results, cfg, *pair.split(":"), args.candidates) for pair in args.pairs]
     finally:
         World.realised_contacts = _realised
-    commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True,
-                            text=True).stdout.strip()
+    commit = (git_commit() or "unknown")[:7]
     text = (f"# Realised contacts against the plan: centroid or patch\n\n`python benchmarks/contact_patch.py "
             f"{args.results} --candidates {args.candidates} --pairs {' '.join(args.pairs)}` (commit {commit}, "
             f"{platform.node()}); nominal executions; planned contacts on links that touch at the lift; "

@@ -26,7 +26,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
 from pathlib import Path
 
@@ -43,6 +42,7 @@ from graspqm.objects import load_object  # noqa: E402
 from graspqm.planning.closing_rule import make_rule  # noqa: E402
 from graspqm.simulation import Protocol, World  # noqa: E402
 from graspqm.tables import markdown_table  # noqa: E402
+from graspqm.tracking import git_commit  # noqa: E402
 
 TABLE_TOL = 0.002  # m
 
@@ -102,8 +102,7 @@ def main(argv=None) -> int:
     rows = [pair_rows(args.results, config, h, o) for h, spec in config["hands"].items() for o in spec["objects"]
             if (args.results / h / o / "executions.parquet").is_file()]
     df = pd.DataFrame(rows)
-    commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True,
-                            text=True).stdout.strip()
+    commit = (git_commit() or "unknown")[:7]
     table = markdown_table(df) + "\n"
     text = (f"# Fingers left open by another pose's table\n\n`python benchmarks/frozen_fingers.py {args.results}` "
             f"(script at {commit}); nominal executions, one per candidate.\n\n" + table)

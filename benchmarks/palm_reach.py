@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import platform
-import subprocess
 import sys
 from pathlib import Path
 
@@ -47,6 +46,7 @@ from graspqm.objects import load_object  # noqa: E402
 from graspqm.planning.families import free_directions, palm_rotations  # noqa: E402
 from graspqm.planning.sampler_params import SamplerParams  # noqa: E402
 from graspqm.tables import markdown_table  # noqa: E402
+from graspqm.tracking import git_commit  # noqa: E402
 
 
 def first_touch(palm: trimesh.Trimesh, mesh: trimesh.Trimesh, R: np.ndarray, a: np.ndarray,
@@ -144,8 +144,7 @@ def main(argv=None) -> int:
         for o in spec["objects"]:
             rows.append(pair_row(hand, load_object(args.results / "objects" / o), args.lines, args.seed, clearance, contact_tol))
     df = pd.DataFrame(rows)
-    commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True,
-                            text=True).stdout.strip()
+    commit = (git_commit() or "unknown")[:7]
     text = (f"# Palm reach: lines on which the palm alone touches the object above the table\n\n"
             f"`python benchmarks/palm_reach.py {args.results} --lines {args.lines}` (script at {commit}, "
             f"{platform.node()}); power-family lines through the centre of mass, directions uniform over "
