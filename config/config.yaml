@@ -50,7 +50,8 @@ hands:
   sdh:
     sidecar: config/hands/sdh/hand.yaml
     platform: Apollo
-    candidates: {n_accepted: 300, max_attempts: 9000}   # low acceptance on the bowls, jar_004 and the lemon
+    candidates: {n_accepted: 300, max_attempts: 9000, power_approach_spread_deg: 30}   # low acceptance on the bowls;
+                                 # power from within 30 deg of straight down: the fingers are longer than most objects are tall
     objects:
       bottle_050: [standard]
       bottle_047: [standard]

@@ -118,6 +118,7 @@ def hand_summary(model: HandModel) -> dict:
         "preshapes": {dn: grid.tolist() for dn, grid in model.preshapes.items()},
         "apertures": model.apertures.tolist(),
         "families": {f.name: {"share": f.share, "open": f.open} for f in model.families.values()},
+        "palm_side_links": list(model.palm_side_links),
         "grip": model.grip,
     }
 

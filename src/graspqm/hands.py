@@ -74,11 +74,13 @@ class Finger:
 class GraspFamily:
     """A grasp family the hand does (sidecar ``families``; docs/candidates.md, "Grasp families"):
     its default share of the planner's attempts and, for ``power``, the close DOFs' values (rad or m)
-    the hand opens to before the approach, where they differ from their ``open_deg``."""
+    the hand opens to before the approach, where they differ from their ``open_deg``, and the links
+    whose contact makes a grasp a power grasp (``palm_links``; empty: the palm link alone)."""
 
     name: str
     share: float
     open: dict = field(default_factory=dict)
+    palm_links: tuple = ()
 
 
 @dataclass(frozen=True)
@@ -253,6 +255,14 @@ class HandModel:
         for dn, v in (fam.open if fam else {}).items():
             a[self.dof_index(dn)] = v
         return a
+
+    @property
+    def palm_side_links(self) -> tuple[str, ...]:
+        """The links whose contact is the palm's: the sidecar's ``families.power.palm_links`` (links
+        rigid with the palm while closing, e.g. the SDH's finger bases, whose faces are the knuckle
+        plane), else the palm link alone. A power grasp needs one of them in contact."""
+        fam = self.families.get("power")
+        return tuple(fam.palm_links) if fam is not None and fam.palm_links else (self.palm_link,)
 
     # links ---------------------------------------------------------------
     @property
@@ -486,9 +496,10 @@ def _parse_families(raw, sp: Path, dofs: dict, jtypes: dict) -> dict | None:
         spec = {"share": spec} if isinstance(spec, (int, float)) and not isinstance(spec, bool) else spec
         if not isinstance(spec, dict):
             raise InputError(sp, "expected {share: number, open_deg: {...}}", key)
-        unknown = set(spec) - {"share", "open_deg", "open_mm"}
+        unknown = set(spec) - {"share", "open_deg", "open_mm", "palm_links"}
         if unknown:
-            raise InputError(sp, f"unknown keys {sorted(unknown)}; expected share, open_deg, open_mm", key)
+            raise InputError(sp, f"unknown keys {sorted(unknown)}; expected share, open_deg, open_mm, palm_links",
+                             key)
         share = _num(spec.get("share", 1.0), sp, f"{key}.share")
         if share < 0:
             raise InputError(sp, f"share must be >= 0, got {share}", f"{key}.share")
@@ -502,13 +513,34 @@ def _parse_families(raw, sp: Path, dofs: dict, jtypes: dict) -> dict | None:
                 opened[str(dn)] = _num(v, sp, k) * _UNITS[unit]
         if opened and name != "power":
             raise InputError(sp, "only the power family opens the hand its own way", key)
-        out[str(name)] = GraspFamily(str(name), share, opened)
+        palm = spec.get("palm_links") or []
+        if palm and name != "power":
+            raise InputError(sp, "only the power family has palm links", f"{key}.palm_links")
+        if not isinstance(palm, list) or not all(isinstance(x, str) for x in palm):
+            raise InputError(sp, f"expected a list of link names, got {palm!r}", f"{key}.palm_links")
+        out[str(name)] = GraspFamily(str(name), share, opened, tuple(palm))
     if sum(f.share for f in out.values()) <= 0:
         raise InputError(sp, "the shares add up to 0: no attempt would be drawn", "families")
     return out
 
 
 # --------------------------------------------------------------------------- checks
+
+
+def _check_palm_links(model: "HandModel", source, key: str) -> None:
+    """The power family's palm links: contact links (a power grasp is one they touch) that do not move
+    while the fingers close (the palm and what is rigid with it)."""
+    moving = {ln for f in model.fingers.values() for ln in f.links}
+    given = bool(model.families.get("power") and model.families["power"].palm_links)
+    pkey = "families.power.palm_links" if given else key
+    psrc = model.sidecar_path if given else source
+    for ln in model.palm_side_links:
+        if ln not in model.contact_links:
+            raise InputError(psrc, f"a power grasp needs the palm in contact, but {ln!r} is not in the "
+                             f"contact_links of {model.sidecar_path.name}", pkey)
+        if ln in moving:
+            raise InputError(model.sidecar_path, f"{ln!r} is a finger link that moves while closing; palm links are "
+                             "the palm and links rigid with it", "families.power.palm_links")
 
 
 def check_families(model: "HandModel", shares, source, key: str) -> None:
@@ -521,10 +553,9 @@ def check_families(model: "HandModel", shares, source, key: str) -> None:
             raise InputError(source, f"unknown grasp family; expected one of {list(FAMILIES)}", f"{key}.{name}")
         if not share:
             continue
-        if name == "power" and model.palm_link not in model.contact_links:
-            raise InputError(source, f"a power grasp needs the palm in contact, but {model.palm_link!r} is not "
-                             f"in the contact_links of {model.sidecar_path.name}", f"{key}.{name}")
         fam = model.families.get(name)
+        if name == "power":
+            _check_palm_links(model, source, f"{key}.{name}")
         lim = model.dof_limits
         close = [d.name for d in model.dofs if d.role == "close"]
         for dn, v in (fam.open if fam else {}).items():

@@ -276,20 +276,33 @@ def antipodal_angle(points, normals, n: int) -> float:
     return float(best) if np.isfinite(best) else float("nan")
 
 
-def family_table(candidates: pd.DataFrame, datasets: pd.DataFrame, summaries: pd.DataFrame | None = None
-                 ) -> pd.DataFrame:
+def family_table(candidates: pd.DataFrame, datasets: pd.DataFrame, summaries: pd.DataFrame | None = None,
+                 palms: dict | None = None) -> pd.DataFrame:
     """Per hand and grasp family: candidates, acceptance of the family's attempts, palm contact, contacts
     within 30 degrees of antipodal, voting executions, success rate (stable over voting) and the shares
-    of Robust / Fragile / Futile clusters (docs/candidates.md, "Grasp families")."""
+    of Robust / Fragile / Futile clusters (docs/candidates.md, "Grasp families"); with the summaries,
+    each family's acceptance and the objects it was retired on.
+
+    ``palms``: hand -> ``(palm_link, palm_side_links)`` (the hand summary's ``palm_link`` and
+    ``palm_side_links``); ``palm_contact`` counts a contact on any palm-side link (what makes a power
+    grasp), ``palm_link_contact`` one on the palm link itself. Without it, the link named ``palm``.
+    """
     c = candidates.assign(family=candidates["family"] if "family" in candidates else "precision")
-    c = c.assign(palm=[any(ln == "palm" for ln in links) for links in c["contact_links"]],
+    palms = palms or {}
+    link = [palms.get(h, ("palm", ("palm",)))[0] for h in c["hand"]]
+    side = [set(palms.get(h, ("palm", ("palm",)))[1]) for h in c["hand"]]
+    c = c.assign(palm_side=[bool(s.intersection(links)) for s, links in zip(side, c["contact_links"])],
+                 palm=[ln in list(links) for ln, links in zip(link, c["contact_links"])],
                  antipodal30=[antipodal_angle(p, nr, k) <= 30.0 for p, nr, k in
                               zip(c["contact_points"], c["contact_normals"], c["n_contacts"])])
-    out = c.groupby(["hand", "family"]).agg(candidates=("grasp_id", "size"), palm_contact=("palm", "mean"),
+    out = c.groupby(["hand", "family"]).agg(candidates=("grasp_id", "size"), palm_contact=("palm_side", "mean"),
+                                             palm_link_contact=("palm", "mean"),
                                              within_30deg_of_antipodal=("antipodal30", "mean"))
     if summaries is not None and len(summaries) and "family" in summaries:
         s = summaries[summaries["family"] != "all"].groupby(["hand", "family", "reason"])["count"].sum().unstack()
         out = out.join((s["accepted"] / s["attempts"]).rename("acceptance"))
+        if "retired" in s:  # on how many objects the family found nothing and was no longer drawn
+            out = out.join(s["retired"].fillna(0).astype(int).rename("retired_on_objects"))
     ds = datasets.assign(family=datasets["grasp_id"].map(c.set_index("grasp_id")["family"]))
     votes = ds[ds["binary"].isin(["stable", "unstable"])]
     out = out.join(votes.groupby(["hand", "family"]).agg(voting_executions=("binary", "size"),

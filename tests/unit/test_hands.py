@@ -272,6 +272,12 @@ def _set(path, value):
      "families.power.open_deg.f1_flex", "outside the DOF's range"),
     (_set(["families", "precision", "open_deg"], {"f1_flex": 10}), None, "hand.yaml", "families.precision",
      "only the power family"),
+    (_set(["families", "power", "palm_links"], ["palm", "bh_f1_prox"]), None, "hand.yaml",
+     "families.power.palm_links", "moves while closing"),
+    (_set(["families", "power", "palm_links"], ["palm", "bh_f1_knuckle"]), None, "hand.yaml",
+     "families.power.palm_links", "'bh_f1_knuckle' is not in the contact_links"),
+    (_set(["families", "precision", "palm_links"], ["palm"]), None, "hand.yaml", "families.precision.palm_links",
+     "only the power family"),
     (_set(["families"], {"power": {"share": 0.0}, "precision": {"share": 0}}), None, "hand.yaml", "families",
      "add up to 0"),
 ])

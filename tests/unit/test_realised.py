@@ -12,6 +12,7 @@ from graspqm.errors import InputError
 from graspqm.metrics import SEVEN
 from graspqm.realised import (
     compare_to_plan,
+    family_table,
     metric_success_auc,
     plan_vs_execution,
     realised_candidates,
@@ -151,3 +152,22 @@ def test_preshape_labels_count_each_cluster_once_per_value():
     t = preshape_labels(ds, cands).set_index(["preshape", "value"])
     assert t.loc[("pre_aperture", 0.3), "clusters"] == 2 and t.loc[("pre_aperture", 0.3), "futile"] == 1.0
     assert t.loc[("pre_spread", 0.0), "robust"] == 1.0
+
+
+def test_the_family_table_counts_palm_side_and_palm_link_contacts_per_hand():
+    """h's palm side is its palm and a knuckle; g's palm link is called base."""
+    pts = np.array([[0.05, 0, 0], [-0.05, 0, 0]]).ravel().tolist()
+    nrm = np.array([[-1.0, 0, 0], [1.0, 0, 0]]).ravel().tolist()
+    links = [["palm", "f1"], ["knuckle", "f1"], ["f1", "f2"], ["base", "f1"]]
+    cands = pd.DataFrame({"grasp_id": [f"{h}:o:{k}" for h, k in zip("hhhg", range(4))], "hand": list("hhhg"),
+                          "family": ["power", "power", "precision", "power"], "contact_links": links,
+                          "contact_points": [pts] * 4, "contact_normals": [nrm] * 4, "n_contacts": [2] * 4})
+    ds = pd.DataFrame({"grasp_id": cands["grasp_id"].repeat(2).to_numpy(), "hand": cands["hand"].repeat(2).to_numpy(),
+                       "weight_variant": "w", "binary": ["stable", "unstable"] * 4, "category": ["fragile"] * 8})
+    t = family_table(cands, ds, None, {"h": ("palm", ("palm", "knuckle")), "g": ("base", ("base",))})
+    t = t.set_index(["hand", "family"])
+    assert t.loc[("h", "power"), "palm_contact"] == 1.0 and t.loc[("h", "power"), "palm_link_contact"] == 0.5
+    assert t.loc[("h", "precision"), "palm_contact"] == 0.0
+    assert t.loc[("g", "power"), "palm_contact"] == 1.0 and t.loc[("g", "power"), "palm_link_contact"] == 1.0
+    assert (t["within_30deg_of_antipodal"] == 1.0).all() and (t["success_rate"] == 0.5).all()
+    assert (t["fragile_share"] == 1.0).all()

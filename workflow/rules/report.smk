@@ -73,6 +73,7 @@ rule compare_plan_and_execution:
         datasets=expand("results/datasets/{hand}.parquet", hand=HANDS),
         candidates=all_pairs("results/{hand}/{object}/candidates.parquet"),
         summaries=all_pairs("results/{hand}/{object}/candidates_summary.parquet"),
+        hands=expand("results/hands/{hand}/hand.json", hand=HANDS),
     output:
         plan_csv="results/tables/plan_vs_execution.csv",
         plan_md=report("results/tables/plan_vs_execution.md", caption="../report/plan_vs_execution.rst",

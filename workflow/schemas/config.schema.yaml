@@ -163,12 +163,14 @@ properties:
           precision: {type: number, minimum: 0}
           antipodal: {type: number, minimum: 0}
       power_offset: {type: number, minimum: 0, default: 0.1, description: "Power lines pass the centre of mass up to this fraction of rho sideways."}
+      power_approach_spread_deg: {type: number, minimum: 0, maximum: 90, default: 90, description: "Power approaches within this of straight down, deg (90: the whole half-space the table leaves free)."}
       power_roll_sigma_deg: {type: number, minimum: 0, default: 10, description: "Spread of the power roll about the one that puts the hand's opposition across the object's narrowest width, deg."}
       pair_margin_mm: {type: number, minimum: 0, default: 10, description: "Antipodal: the hand pre-closes to between this and this + 20 mm wider than the pair, mm."}
       pair_depth_tol_mm: {type: number, minimum: 0, default: 10, description: "Antipodal: a touch this much before the fingertip pads reach the pair still counts, mm."}
       pair_approach_spread_deg: {type: number, minimum: 0, maximum: 90, default: 60, description: "Antipodal approaches turn about the pair's axis up to this either side of the most downward one, deg."}
       table_stops_fingers: {type: boolean, default: true, description: "While closing, a finger stops at the table of the pose the attempt was drawn for (or the first whose table the open hand clears), as at the object; a candidate a table stopped is feasible in that pose only."}
       free_redraws: {type: integer, minimum: 0, default: 8, description: "Redraw a line on which the open hand meets the table in every pose (or misses the object) up to this many times; counted as lines_redrawn."}
+      retire_after: {type: integer, minimum: 0, default: 500, description: "A family that accepted nothing in this many of its attempts on an object is no longer drawn there (warned; summary row retired); 0: never."}
       touch_tol_mm: {type: number, exclusiveMinimum: 0, default: 0.5, description: "A link this close stops moving, mm."}
       contact_tol_mm: {type: number, exclusiveMinimum: 0, default: 1.0, description: "A link this close at the end is a contact, mm."}
       max_penetration_mm: {type: number, minimum: 0, default: 1.0, description: "Reject deeper penetration, mm."}

@@ -14,4 +14,5 @@ run_compare_plan_and_execution(
     datasets_paths=snakemake.input.datasets,  # noqa: F821
     candidates_paths=snakemake.input.candidates,  # noqa: F821
     summaries_paths=snakemake.input.summaries,  # noqa: F821
+    hands_paths=snakemake.input.hands,  # noqa: F821
 )

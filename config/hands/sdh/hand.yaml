@@ -27,11 +27,13 @@ fingers:                         # links close in this order: proximal first, th
 contact_links: [palm, sdh_f1_base, sdh_f1_prox, sdh_f1_dist, sdh_f2_base, sdh_f2_prox, sdh_f2_dist,
                 sdh_f3_base, sdh_f3_prox, sdh_f3_dist]
 families:                        # grasp families and their share of attempts (docs/candidates.md, "Grasp families")
-  power:                         # palm first: proximal joints splayed 75 deg so the palm reaches the object
-    share: 0.1                   # few: objects lower than the 155 mm fingers leave them no room (docs/candidates.md)
-    open_deg: {f1_prox: -75, f2_prox: -75, f3_prox: -75}
-  precision: {share: 0.35}       # fingertips, backed off after the first touch
-  antipodal: {share: 0.55}       # thumb against F1+F2 (rotation 0, 30) or F1 against F2 (90) on a friction-cone pair
+  power:                         # palm first, from above: proximal joints splayed flat (-90 deg) so the knuckle
+    share: 0.55                  # plane reaches the object before the 155 mm fingers reach the table
+    open_deg: {f1_prox: -90, f2_prox: -90, f3_prox: -90}
+    palm_links: [palm, sdh_f1_base, sdh_f2_base, sdh_f3_base]   # the knuckle plane: the bases are rigid with
+                                 # the palm while closing and stand 16.5 mm proud of its face (docs/hands.md)
+  precision: {share: 0.15}       # fingertips, backed off after the first touch
+  antipodal: {share: 0.3}        # thumb against F1+F2 (rotation 0, 30) or F1 against F2 (90) on a friction-cone pair
 preshapes:
   rot_deg: [0, 30, 60, 90]       # 0: F1, F2 opposing the thumb; 60: three fingers at 120 deg; 90: F1 opposing F2
   aperture: [0.0, 0.25, 0.4]     # fraction of each close DOF's travel closed at the pre-grasp (our choice):

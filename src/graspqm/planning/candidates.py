@@ -424,7 +424,8 @@ class CandidateSampler(ApproachMixin, FeasibilityMixin):
         outcome[idx[crossed_final]] = "self_collision"
         ok &= ~crossed_final
         # a power grasp is one the palm takes part in; without the palm's contact it is not one
-        nopalm = ok & (draw.family[idx] == "power") & np.array([self.hand.palm_link not in c[2] for c in contacts])
+        palm = set(self.hand.palm_side_links)
+        nopalm = ok & (draw.family[idx] == "power") & np.array([not palm.intersection(c[2]) for c in contacts])
         outcome[idx[nopalm]] = "family_not_met"
         ok &= ~nopalm
         fo = {ln: frames[ln][idx] for ln in self.links}
@@ -623,9 +624,22 @@ def sample_candidates(hand, obj, n_accepted: int = 100, seed: int = 0, params: S
     counts = {f: dict.fromkeys(("attempts", "accepted", *REASONS), 0) for f in names}
     attempts = redrawn = 0
     t0 = time.perf_counter()
+    shares = dict(sampler.shares)
+    retired: list[str] = []
     while len(rows) < params.n_accepted and attempts < max_attempts:
+        # A family that found nothing in its first retire_after attempts on this object (the SDH's
+        # power grasps on a bowl) gives its share to the others: the budget goes where grasps exist.
+        for f in names[1:]:
+            c = counts[f]
+            if (f not in retired and params.retire_after and c["attempts"] >= params.retire_after
+                    and not c["accepted"] and sum(v for g, v in shares.items() if g != f) > 0):
+                retired.append(f)
+                shares[f] = 0.0
+                log.warning("%s x %s: the %s family found no candidate in its first %d attempts and is no "
+                            "longer drawn (rejections %s)", hand.name, obj.name, f, c["attempts"],
+                            {r: c[r] for r in REASONS if c[r]})
         b = min(_chunk_size(params.n_accepted - len(rows), len(rows), attempts), max_attempts - attempts)
-        draw = draw_attempts(rng, sampler.context, sampler.shares, b)
+        draw = draw_attempts(rng, sampler.context, shares, b)
         new, outcome = sampler.run_chunk(draw, rng)
         redrawn += sampler.redrawn
         need = params.n_accepted - len(rows)
@@ -656,9 +670,10 @@ def sample_candidates(hand, obj, n_accepted: int = 100, seed: int = 0, params: S
                         obj.name, f, c["attempts"], {r: c[r] for r in REASONS if c[r]})
     df = _table(rows, hand, obj, sampler.pre_dofs)
     keys = ["attempts", "accepted", *REASONS]
-    summary = pd.DataFrame({"family": [*np.repeat(names, len(keys)), "all"],
-                            "reason": keys * len(names) + ["lines_redrawn"],
-                            "count": np.array([counts[f][k] for f in names for k in keys] + [redrawn], dtype=np.int64)})
+    summary = pd.DataFrame({"family": [*np.repeat(names, len(keys)), "all", *names],
+                            "reason": keys * len(names) + ["lines_redrawn"] + ["retired"] * len(names),
+                            "count": np.array([counts[f][k] for f in names for k in keys] + [redrawn, len(retired)]
+                                              + [int(f in retired) for f in names[1:]], dtype=np.int64)})
     log.info("%s x %s: rejections %s", hand.name, obj.name, {r: counts["all"][r] for r in REASONS})
     return df, summary
 

@@ -213,6 +213,19 @@ def free_directions(rng: np.random.Generator, up: np.ndarray) -> np.ndarray:
     return d
 
 
+def downward_cone(rng: np.random.Generator, up: np.ndarray, spread_deg: float) -> np.ndarray:
+    """Approach directions (b, 3) within ``spread_deg`` of straight down (``-up``, b, 3), uniform in
+    solid angle; at 90 degrees exactly :func:`free_directions`."""
+    if spread_deg >= 90.0:
+        return free_directions(rng, up)
+    b = len(up)
+    side = rng.normal(size=(b, 3))
+    side -= np.sum(side * up, axis=1, keepdims=True) * up
+    side /= np.maximum(np.linalg.norm(side, axis=1, keepdims=True), 1e-12)
+    c = 1.0 - rng.random(b) * (1.0 - math.cos(math.radians(spread_deg)))  # cos of the angle from -up
+    return -up * c[:, None] + side * np.sqrt(np.maximum(1.0 - c * c, 0.0))[:, None]
+
+
 def _rolls(rng, params, b: int) -> np.ndarray:
     if params.n_rolls > 0:
         return rng.integers(params.n_rolls, size=b) * (2.0 * np.pi / params.n_rolls)
@@ -268,12 +281,12 @@ def draw_precision(rng: np.random.Generator, ctx: DrawContext, b: int) -> Draw:
 
 
 def draw_power(rng: np.random.Generator, ctx: DrawContext, b: int) -> Draw:
-    """Wrapping grasps: lines through (near) the centre of mass from the free half-space, the hand wide
-    open, its opposition axis across the object's narrowest width seen along the approach (any roll for a
+    """Wrapping grasps: lines through (near) the centre of mass from the free half-space (within
+    ``power_approach_spread_deg`` of straight down), the hand wide open, its opposition axis across the object's narrowest width seen along the approach (any roll for a
     hand without one), no back-off."""
     p = ctx.params
     pose, up = _poses(rng, ctx, b)
-    dirs = free_directions(rng, up)
+    dirs = downward_cone(rng, up, p.power_approach_spread_deg)
     point = ctx.com + _side_offset(rng, dirs, p.power_offset * ctx.rho)
     ok = np.flatnonzero(ctx.aperture_zero)
     combo = ok[rng.integers(len(ok), size=b)]

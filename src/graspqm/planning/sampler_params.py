@@ -34,6 +34,9 @@ class SamplerParams:
         hand's own (sidecar ``families``).
     power_offset : float
         Power lines pass the centre of mass at up to this fraction of rho, sideways.
+    power_approach_spread_deg : float
+        Power approaches within this (deg) of straight down (90: the whole half-space the table
+        leaves free; a hand whose fingers are longer than the objects are tall wraps them from above).
     power_roll_sigma_deg : float
         Spread (deg) of the power roll about the one that puts the hand's opposition axis
         across the object's narrowest width.
@@ -52,6 +55,10 @@ class SamplerParams:
         A line on which the open hand meets the table in every stable pose, or misses the
         object, is drawn again (same family) up to this many times before it counts as an
         attempt (0: never).
+    retire_after : int
+        A family that has accepted nothing after this many of its attempts on an object is no
+        longer drawn there; its share goes to the others (warned, and counted in the summary as
+        ``retired``; 0: never).
     pair_margin : float
         Antipodal: the hand pre-closes to between this and this + 20 mm (m) wider than the pair.
     pair_approach_spread_deg : float
@@ -83,12 +90,14 @@ class SamplerParams:
     backoff_max: float = setting(0.02, unit="mm")
     families: dict | None = None
     power_offset: float = 0.1
+    power_approach_spread_deg: float = setting(90.0, high=90.0)
     power_roll_sigma_deg: float = 10.0
     pair_mu: float = 0.5
     pair_depth_tol: float = setting(0.01, unit="mm")
     pair_approach_spread_deg: float = setting(60.0, high=90.0)
     pair_margin: float = setting(0.01, unit="mm")
     free_redraws: int = 8
+    retire_after: int = setting(500, low=0)
     table_stops_fingers: bool = True
     sphere_offset: float = 0.3
     touch_tol: float = setting(TOUCH_TOL, unit="mm", positive=True)

@@ -3,6 +3,7 @@ plan vs execution."""
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 from collections.abc import Mapping, Sequence
@@ -87,7 +88,7 @@ def read_candidate_summaries(paths: Sequence[str | os.PathLike]) -> pd.DataFrame
         if "object" not in df.columns:
             df = df.assign(object=Path(p).parent.name)
         if "family" in df.columns:  # per-family rows break the totals down; the totals are family "all"
-            df = df[(df["family"] == "all") & (df["reason"] != "lines_redrawn")]
+            df = df[(df["family"] == "all") & ~df["reason"].isin(["lines_redrawn", "retired"])]
         frames.append(df[["hand", "object", "reason", "count"]])
     return pd.concat(frames, ignore_index=True) if frames else pd.DataFrame(columns=["hand", "object", "reason",
                                                                                      "count"])
@@ -280,7 +281,7 @@ def run_render_grasps(hand_sidecar: str | os.PathLike, candidates: Sequence[str 
 
 
 def run_compare_plan_and_execution(realised_paths, metrics_paths, tables: dict, figure, log=None,
-                                   datasets_paths=(), candidates_paths=(), summaries_paths=()) -> dict:
+                                   datasets_paths=(), candidates_paths=(), summaries_paths=(), hands_paths=()) -> dict:
     """Workflow entry: the plan-vs-execution table, the planned-vs-realised metric AUCs and the
     label shares per preshape value of the study.
 
@@ -316,9 +317,14 @@ def run_compare_plan_and_execution(realised_paths, metrics_paths, tables: dict, 
         cands = pd.concat([read_parquet(p) for p in candidates_paths], ignore_index=True)
         summ = pd.concat([read_parquet(p).assign(hand=Path(p).parent.parent.name) for p in summaries_paths],
                          ignore_index=True) if summaries_paths else None
-        out["families"] = fam = family_table(cands, ds, summ)
+        palms = {}
+        for p in hands_paths:
+            h = json.loads(Path(p).read_text())
+            palms[h["name"]] = (h["palm_link"], tuple(h.get("palm_side_links", [h["palm_link"]])))
+        out["families"] = fam = family_table(cands, ds, summ, palms)
         fam.to_csv(tables["families_csv"], index=False)
-        write_text("Grasp families per hand: candidates, acceptance of the family's attempts, palm contact, "
+        write_text("Grasp families per hand: candidates, acceptance of the family's attempts, palm contact (any "
+                   "palm-side link; the palm link itself), "
                    "contacts within 30 deg of antipodal, voting executions, success rate and cluster label shares "
                    "(docs/candidates.md, Grasp families)\n\n" + markdown_table(fam.round(3)) + "\n",
                    tables["families_md"])

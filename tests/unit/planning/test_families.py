@@ -15,7 +15,8 @@ from graspqm.errors import InputError
 from graspqm.hands import load_hand
 from graspqm.objects import ObjectModel, load_mesh, prepare_object
 from graspqm.planning.candidates import CandidateSampler, sample_candidates
-from graspqm.planning.families import FAMILIES, aligning_roll, antipodal_pairs, free_directions, opposition, palm_rotations
+from graspqm.planning.families import (FAMILIES, aligning_roll, antipodal_pairs, downward_cone, free_directions, opposition,
+                                      palm_rotations)
 from graspqm.planning.sampler_params import SamplerParams
 from graspqm.realised import antipodal_angle
 
@@ -178,3 +179,44 @@ def test_a_real_scan_from_pybullet_data_gets_candidates_of_every_family(hands):
     # every family's draws come from the table's free side: the open hand clears the table in a pose
     assert df["n_feasible"].min() >= 1
     assert all("palm" in list(links) for links in df.loc[df["family"] == "power", "contact_links"])
+
+
+def test_the_downward_cone_keeps_its_spread_and_is_the_free_half_space_at_90_degrees():
+    up = np.tile(np.array([0.0, 0.6, 0.8]), (4000, 1))
+    d = downward_cone(np.random.default_rng(3), up, 30.0)
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0)
+    cos = -(d @ up[0])
+    assert cos.min() >= math.cos(math.radians(30.0)) - 1e-12
+    # uniform in solid angle: the cosine is uniform in [cos 30, 1]
+    assert abs(cos.mean() - (1.0 + math.cos(math.radians(30.0))) / 2.0) < 0.005
+    np.testing.assert_array_equal(downward_cone(np.random.default_rng(4), up, 90.0),
+                                  free_directions(np.random.default_rng(4), up))
+
+
+def test_the_sdhs_power_grasps_open_flat_and_touch_its_knuckle_plane(hands, bottle):
+    sdh = hands["sdh"]
+    assert sdh.palm_side_links == ("palm", "sdh_f1_base", "sdh_f2_base", "sdh_f3_base")
+    df, _ = sample_candidates(sdh, bottle, 20, seed=3, max_attempts=1500, families={"power": 1.0},
+                              power_approach_spread_deg=30.0)
+    assert len(df) == 20 and (df["family"] == "power").all()
+    assert all(set(links) & set(sdh.palm_side_links) for links in df["contact_links"])
+    prox = [sdh.joint_names.index(f"sdh_f{i}_prox_j") for i in (1, 2, 3)]
+    np.testing.assert_allclose(np.stack(df["q_open"].to_numpy())[:, prox], -math.pi / 2, atol=1e-9)
+
+
+def test_a_family_that_finds_nothing_is_retired_counted_and_warned(hands, caplog):
+    """The SDH's power family on a tray wider than its palm: its splayed fingers touch first, so no power
+    grasp has the palm's contact; after ``retire_after`` attempts it is drawn no more."""
+    tray = _object(trimesh.creation.box((0.30, 0.30, 0.03)), "tray", poses=1)
+    kw = dict(seed=1, max_attempts=1500, families={"power": 0.5, "precision": 0.5}, power_approach_spread_deg=30.0)
+    df, summary = sample_candidates(hands["sdh"], tray, 60, retire_after=40, **kw)
+    s = summary.set_index(["family", "reason"])["count"]
+    assert len(df) == 60 and (df["family"] == "precision").all()
+    assert s["power", "accepted"] == 0 and s["power", "retired"] == 1 and s["precision", "retired"] == 0
+    assert s["all", "retired"] == 1
+    assert "power family found no candidate in its first" in caplog.text
+    # never drawn again once retired: without retiring it takes about half of the attempts
+    _, never = sample_candidates(hands["sdh"], tray, 60, retire_after=0, **kw)
+    n = never.set_index(["family", "reason"])["count"]
+    assert n["power", "retired"] == 0 and n["power", "attempts"] > 0.4 * n["all", "attempts"]
+    assert 40 <= s["power", "attempts"] < 0.5 * n["power", "attempts"]
