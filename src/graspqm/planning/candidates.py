@@ -151,6 +151,7 @@ class CandidateSampler(ApproachMixin, FeasibilityMixin):
         # link pairs on different fingers: the kinematic closing stops a finger at the object
         # only, so two fingers may pass through each other (and a preshape may cross them)
         finger_of = {ln: f for f, spec in hand.fingers.items() for ln in spec.links if ln in self.geometry}
+        self._finger_of = finger_of
         self._finger_pairs = [(a, b) for i, a in enumerate(finger_of) for b in list(finger_of)[i + 1:]
                               if finger_of[a] != finger_of[b]]
         self.pre_combos, self.preshapes_dropped = self._preshape_combos()
@@ -423,9 +424,13 @@ class CandidateSampler(ApproachMixin, FeasibilityMixin):
             crossed_final[ok] = self.self_collision({ln: F[ok] for ln, F in res.frames.items()})
         outcome[idx[crossed_final]] = "self_collision"
         ok &= ~crossed_final
-        # a power grasp is one the palm takes part in; without the palm's contact it is not one
+        # a power grasp is one the palm takes part in and the fingers wrap: the palm side in contact and
+        # at least power_min_fingers fingers touching (the palm and one finger, or the knuckle plane
+        # alone, oppose nothing)
         palm = set(self.hand.palm_side_links)
-        nopalm = ok & (draw.family[idx] == "power") & np.array([not palm.intersection(c[2]) for c in contacts])
+        fingers = np.array([len({self._finger_of[ln] for ln in c[2] if ln in self._finger_of}) for c in contacts])
+        nopalm = ok & (draw.family[idx] == "power") & (np.array([not palm.intersection(c[2]) for c in contacts])
+                                                       | (fingers < p.power_min_fingers))
         outcome[idx[nopalm]] = "family_not_met"
         ok &= ~nopalm
         fo = {ln: frames[ln][idx] for ln in self.links}

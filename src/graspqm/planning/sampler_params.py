@@ -37,6 +37,8 @@ class SamplerParams:
     power_approach_spread_deg : float
         Power approaches within this (deg) of straight down (90: the whole half-space the table
         leaves free; a hand whose fingers are longer than the objects are tall wraps them from above).
+    power_min_fingers : int
+        A power candidate needs this many fingers touching besides the palm side (the fingers wrap).
     power_roll_sigma_deg : float
         Spread (deg) of the power roll about the one that puts the hand's opposition axis
         across the object's narrowest width.
@@ -91,6 +93,7 @@ class SamplerParams:
     families: dict | None = None
     power_offset: float = 0.1
     power_approach_spread_deg: float = setting(90.0, high=90.0)
+    power_min_fingers: int = setting(2, low=0)
     power_roll_sigma_deg: float = 10.0
     pair_mu: float = 0.5
     pair_depth_tol: float = setting(0.01, unit="mm")

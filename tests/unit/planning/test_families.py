@@ -118,6 +118,8 @@ def test_each_family_gives_the_grasps_it_promises(hands, bottle):
     assert set(df["family"]) == set(FAMILIES)
     power = df[df["family"] == "power"]
     assert all("palm" in list(links) for links in power["contact_links"])  # power: the palm takes part
+    finger = {ln: f for f, spec in hands["barrett"].fingers.items() for ln in spec.links}
+    assert all(len({finger[ln] for ln in links if ln in finger}) >= 2 for links in power["contact_links"])
     precision = df[df["family"] == "precision"]
     assert not any("palm" in list(links) for links in precision["contact_links"])  # backed off >= 2 mm
     # per-family rows add up to the totals, attempts and every reason
@@ -171,7 +173,9 @@ def test_a_real_scan_from_pybullet_data_gets_candidates_of_every_family(hands):
     mesh = load_mesh(Path(pybullet_data.getDataPath()) / "bunny.obj")
     mesh.apply_scale(0.06)
     bunny = _object(mesh, "bunny")
-    df, summary = sample_candidates(hands["parallel_jaw"], bunny, 30, seed=2, max_attempts=3000)
+    # power drawn most: a jaw that wraps the bunny (palm and both jaws touching) is rare, 1 in about 450
+    df, summary = sample_candidates(hands["parallel_jaw"], bunny, 30, seed=2, max_attempts=3000,
+                                    families={"power": 0.6, "precision": 0.2, "antipodal": 0.2})
     assert len(df) == 30
     assert set(df["family"]) == set(FAMILIES)
     s = summary[summary["family"] == "all"].set_index("reason")["count"]
@@ -200,6 +204,9 @@ def test_the_sdhs_power_grasps_open_flat_and_touch_its_knuckle_plane(hands, bott
                               power_approach_spread_deg=30.0)
     assert len(df) == 20 and (df["family"] == "power").all()
     assert all(set(links) & set(sdh.palm_side_links) for links in df["contact_links"])
+    # and the fingers wrap: at least two of them touch
+    finger = {ln: f for f, spec in sdh.fingers.items() for ln in spec.links}
+    assert all(len({finger[ln] for ln in links if ln in finger}) >= 2 for links in df["contact_links"])
     prox = [sdh.joint_names.index(f"sdh_f{i}_prox_j") for i in (1, 2, 3)]
     np.testing.assert_allclose(np.stack(df["q_open"].to_numpy())[:, prox], -math.pi / 2, atol=1e-9)
 
