@@ -219,9 +219,7 @@ def downward_cone(rng: np.random.Generator, up: np.ndarray, spread_deg: float) -
     if spread_deg >= 90.0:
         return free_directions(rng, up)
     b = len(up)
-    side = rng.normal(size=(b, 3))
-    side -= np.sum(side * up, axis=1, keepdims=True) * up
-    side /= np.maximum(np.linalg.norm(side, axis=1, keepdims=True), 1e-12)
+    side = _perpendicular(rng, up)
     c = 1.0 - rng.random(b) * (1.0 - math.cos(math.radians(spread_deg)))  # cos of the angle from -up
     return -up * c[:, None] + side * np.sqrt(np.maximum(1.0 - c * c, 0.0))[:, None]
 
@@ -232,13 +230,17 @@ def _rolls(rng, params, b: int) -> np.ndarray:
     return rng.uniform(0.0, 2.0 * np.pi, b)
 
 
+def _perpendicular(rng, dirs: np.ndarray) -> np.ndarray:
+    """Random unit vectors (b, 3) perpendicular to the unit ``dirs`` (b, 3), uniform in angle."""
+    side = rng.normal(size=dirs.shape)
+    side -= np.sum(side * dirs, axis=1, keepdims=True) * dirs
+    return side / np.maximum(np.linalg.norm(side, axis=1, keepdims=True), 1e-12)
+
+
 def _side_offset(rng, dirs: np.ndarray, radius: float) -> np.ndarray:
     """Offsets (b, 3) perpendicular to ``dirs``, uniform in a disc of ``radius``."""
     b = len(dirs)
-    side = rng.normal(size=(b, 3))
-    side -= np.sum(side * dirs, axis=1, keepdims=True) * dirs
-    side /= np.maximum(np.linalg.norm(side, axis=1, keepdims=True), 1e-12)
-    return side * (radius * np.sqrt(rng.random(b)))[:, None]
+    return _perpendicular(rng, dirs) * (radius * np.sqrt(rng.random(b)))[:, None]
 
 
 def _poses(rng, ctx: DrawContext, b: int) -> tuple[np.ndarray, np.ndarray]:
