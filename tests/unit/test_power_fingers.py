@@ -35,3 +35,27 @@ def test_power_candidates_are_counted_by_distinct_fingers_with_their_force_closu
     assert t.loc[1, "candidates"] == 1 and t.loc[1, "force_closure"] == 0.0 and t.loc[1, "futile"] == 1.0
     assert t.loc[2, "candidates"] == 2 and t.loc[2, "force_closure"] == 0.5
     assert t.loc[2, "robust"] == 0.5 and t.loc[2, "fragile"] == 0.5 and t.loc[2, "futile"] == 0.0
+
+
+def test_power_candidates_are_binned_by_the_opposition_of_their_fingers_seen_along_the_approach(tmp_path):
+    res = tmp_path / "results"
+    (res / "hands" / "h").mkdir(parents=True)
+    (res / "hands" / "h" / "hand.json").write_text(json.dumps(
+        {"name": "h", "approach_axis": [0, 0, 1],
+         "fingers": {"f1": {"links": ["p1", "d1"]}, "f2": {"links": ["p2", "d2"]}}}))
+    (res / "h" / "o").mkdir(parents=True)
+    ids = [f"h:o:{k}" for k in range(3)]
+    # palm frame = object frame (identity quaternion), approach +z: opposite normals (180), at right
+    # angles (90), and both contacts on one finger (none)
+    normals = [[0, 0, -1, 1, 0, 0, -1, 0, 0], [0, 0, -1, 1, 0, 0, 0, 1, 0], [0, 0, -1, 1, 0, 0, -1, 0, 0]]
+    links = [["palm", "d1", "d2"], ["palm", "d1", "p2"], ["palm", "p1", "d1"]]
+    pd.DataFrame({"grasp_id": ids, "family": ["power"] * 3, "contact_links": links, "contact_normals": normals,
+                  "qx": 0.0, "qy": 0.0, "qz": 0.0, "qw": 1.0}).to_parquet(res / "h" / "o" / "candidates.parquet")
+    pd.DataFrame({"grasp_id": ids, "force_closure": [True, False, False]}).to_parquet(res / "h" / "o" / "metrics.parquet")
+    (res / "datasets").mkdir()
+    pd.DataFrame({"grasp_id": ids, "weight_variant": ["w"] * 3,
+                  "category": ["robust", "futile", "futile"]}).to_parquet(res / "datasets" / "h.parquet")
+    t = pf.power_fingers(res, by=("opposition",)).set_index("opposition")
+    assert list(t.index) == ["none", "90-120", "150-180"]
+    assert t.loc["150-180", "robust"] == 1.0 and t.loc["150-180", "force_closure"] == 1.0
+    assert t.loc["90-120", "futile"] == 1.0 and t.loc["none", "candidates"] == 1

@@ -165,6 +165,7 @@ properties:
       power_offset: {type: number, minimum: 0, default: 0.1, description: "Power lines pass the centre of mass up to this fraction of rho sideways."}
       power_approach_spread_deg: {type: number, minimum: 0, maximum: 90, default: 90, description: "Power approaches within this of straight down, deg (90: the whole half-space the table leaves free)."}
       power_min_fingers: {type: integer, minimum: 0, default: 2, description: "A power candidate needs this many fingers touching besides the palm side (the fingers wrap)."}
+      power_opposition_deg: {type: number, minimum: 0, maximum: 180, default: 120, description: "A power candidate needs two fingers whose contact normals, seen along the approach, are at least this far apart, deg (the fingers squeeze from opposite sides; 0: any)."}
       power_roll_sigma_deg: {type: number, minimum: 0, default: 10, description: "Spread of the power roll about the one that puts the hand's opposition across the object's narrowest width, deg."}
       pair_margin_mm: {type: number, minimum: 0, default: 10, description: "Antipodal: the hand pre-closes to between this and this + 20 mm wider than the pair, mm."}
       pair_depth_tol_mm: {type: number, minimum: 0, default: 10, description: "Antipodal: a touch this much before the fingertip pads reach the pair still counts, mm."}

@@ -37,7 +37,8 @@ from ..rng import stream
 from ..transforms import inverse_pose, pose_matrix
 from .approach import ApproachMixin
 from .closing import make_strategy
-from .families import FAMILIES, Draw, DrawContext, Opposition, opposition, palm_rotations, sample_surface
+from .families import (FAMILIES, Draw, DrawContext, Opposition, opposition, palm_rotations, sample_surface,
+                       wrap_opposition_deg)
 from .families import draw as draw_attempts
 from .families import draw_families
 from .feasibility import FeasibilityMixin
@@ -152,6 +153,7 @@ class CandidateSampler(ApproachMixin, FeasibilityMixin):
         # only, so two fingers may pass through each other (and a preshape may cross them)
         finger_of = {ln: f for f, spec in hand.fingers.items() for ln in spec.links if ln in self.geometry}
         self._finger_of = finger_of
+        self._palm_side = set(hand.palm_side_links)
         self._finger_pairs = [(a, b) for i, a in enumerate(finger_of) for b in list(finger_of)[i + 1:]
                               if finger_of[a] != finger_of[b]]
         self.pre_combos, self.preshapes_dropped = self._preshape_combos()
@@ -424,15 +426,20 @@ class CandidateSampler(ApproachMixin, FeasibilityMixin):
             crossed_final[ok] = self.self_collision({ln: F[ok] for ln, F in res.frames.items()})
         outcome[idx[crossed_final]] = "self_collision"
         ok &= ~crossed_final
-        # a power grasp is one the palm takes part in and the fingers wrap: the palm side in contact and
+        # a power grasp is one the palm takes part in and the fingers wrap: the palm side in contact,
         # at least power_min_fingers fingers touching (the palm and one finger, or the knuckle plane
-        # alone, oppose nothing)
-        palm = set(self.hand.palm_side_links)
-        fingers = np.array([len({self._finger_of[ln] for ln in c[2] if ln in self._finger_of}) for c in contacts])
-        nopalm = ok & (draw.family[idx] == "power") & (np.array([not palm.intersection(c[2]) for c in contacts])
-                                                       | (fingers < p.power_min_fingers))
-        outcome[idx[nopalm]] = "family_not_met"
-        ok &= ~nopalm
+        # alone, oppose nothing), and two of them squeezing from opposite sides across the approach
+        # (docs/candidates.md, "The fingers wrap")
+        power = ok & (draw.family[idx] == "power")
+        for r in np.flatnonzero(power):
+            _, nrm, lks = contacts[r]
+            fingers = [self._finger_of.get(ln) for ln in lks]
+            if (not self._palm_side.intersection(lks)
+                    or len({f for f in fingers if f is not None}) < p.power_min_fingers
+                    or (p.power_opposition_deg > 0
+                        and wrap_opposition_deg(nrm, fingers, T_op[r, :3, :3] @ self.axis) < p.power_opposition_deg)):
+                outcome[idx[r]] = "family_not_met"
+                ok[r] = False
         fo = {ln: frames[ln][idx] for ln in self.links}
         feasible = self.feasibility(T_op, fo, res.frames)
         # A grasp a table stopped is that pose's only: in another pose the physics closes the

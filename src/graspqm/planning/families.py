@@ -7,8 +7,9 @@ feasibility). docs/candidates.md, "Grasp families", describes them:
 
 - ``power``: the line aims at the centre of mass, the hand opens wide (the sidecar's
   ``families.power.open_deg``) with its opposition axis across the object's narrowest width seen along the
-  approach, and moves in until the first touch with no back-off; it is kept only when the palm is in
-  contact after closing (palm and inner links wrap the object).
+  approach, and moves in until the first touch with no back-off; it is kept only when the palm side is
+  in contact after closing and the fingers wrap the object (enough of them touch, two from opposite
+  sides: :func:`wrap_opposition_deg`).
 - ``precision``: today's fingertip grasps: lines through surface samples (against the normal) or
   through the centre of mass from a sphere of directions, backed off ``[backoff_min, backoff_max]``
   after the first touch so the palm stays clear.
@@ -151,6 +152,44 @@ class DrawContext:
 
 
 # ------------------------------------------------------------------------------------------- geometry
+
+
+def wrap_opposition_deg(normals: np.ndarray, fingers: list, approach: np.ndarray) -> float:
+    """Widest angle (deg) between the contact normals of two different fingers, seen along the approach.
+
+    A power grasp holds across the approach only when its fingers squeeze the object from
+    opposite sides: two frictional contacts resist a squeeze along the line between them
+    only when that line lies inside both friction cones, so their normals, projected on the
+    plane across the approach, must be at least 180 - 2 atan(mu) deg apart (127 at mu 0.5).
+    The palm side pushes along the approach and opposes nothing across it.
+
+    Parameters
+    ----------
+    normals : (c, 3) float, contact normals (any common frame with ``approach``)
+    fingers : length c, the finger of each contact, None for a contact not on a finger
+    approach : (3,) float, the approach direction in the same frame
+
+    Returns
+    -------
+    float : deg in [0, 180]; -1 when fewer than two fingers have a contact whose normal has a
+    component across the approach.
+    """
+    a = np.asarray(approach, dtype=float)
+    a = a / np.linalg.norm(a)
+    n = np.asarray(normals, dtype=float).reshape(-1, 3)
+    across = n - np.outer(n @ a, a)
+    length = np.linalg.norm(across, axis=1)
+    ids = {x: i for i, x in enumerate(dict.fromkeys(fingers))}
+    f = np.array([ids[x] for x in fingers], dtype=int)
+    keep = (length > 1e-6) & np.array([x is not None for x in fingers], dtype=bool)
+    if keep.sum() < 2:
+        return -1.0
+    u, f = across[keep] / length[keep, None], f[keep]
+    cos = np.clip(u @ u.T, -1.0, 1.0)
+    other = f[:, None] != f[None, :]
+    if not other.any():
+        return -1.0
+    return float(np.degrees(np.arccos(cos[other].min())))
 
 
 def sample_surface(mesh, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:

@@ -39,6 +39,9 @@ class SamplerParams:
         leaves free; a hand whose fingers are longer than the objects are tall wraps them from above).
     power_min_fingers : int
         A power candidate needs this many fingers touching besides the palm side (the fingers wrap).
+    power_opposition_deg : float
+        A power candidate needs two fingers whose contact normals, seen along the approach, are
+        at least this far apart (deg; the fingers squeeze from opposite sides; 0: any).
     power_roll_sigma_deg : float
         Spread (deg) of the power roll about the one that puts the hand's opposition axis
         across the object's narrowest width.
@@ -94,6 +97,7 @@ class SamplerParams:
     power_offset: float = 0.1
     power_approach_spread_deg: float = setting(90.0, high=90.0)
     power_min_fingers: int = setting(2, low=0)
+    power_opposition_deg: float = setting(120.0, high=180.0)
     power_roll_sigma_deg: float = 10.0
     pair_mu: float = 0.5
     pair_depth_tol: float = setting(0.01, unit="mm")

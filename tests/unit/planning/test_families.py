@@ -10,13 +10,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from scipy.spatial.transform import Rotation
 
 from graspqm.errors import InputError
 from graspqm.hands import load_hand
 from graspqm.objects import ObjectModel, load_mesh, prepare_object
 from graspqm.planning.candidates import CandidateSampler, sample_candidates
 from graspqm.planning.families import (FAMILIES, aligning_roll, antipodal_pairs, downward_cone, free_directions, opposition,
-                                      palm_rotations)
+                                      palm_rotations, wrap_opposition_deg)
 from graspqm.planning.sampler_params import SamplerParams
 from graspqm.realised import antipodal_angle
 
@@ -209,6 +210,50 @@ def test_the_sdhs_power_grasps_open_flat_and_touch_its_knuckle_plane(hands, bott
     assert all(len({finger[ln] for ln in links if ln in finger}) >= 2 for links in df["contact_links"])
     prox = [sdh.joint_names.index(f"sdh_f{i}_prox_j") for i in (1, 2, 3)]
     np.testing.assert_allclose(np.stack(df["q_open"].to_numpy())[:, prox], -math.pi / 2, atol=1e-9)
+
+
+def test_the_wrap_opposition_is_the_widest_angle_between_fingers_seen_along_the_approach():
+    down = np.array([0.0, 0.0, -1.0])
+    # two fingers squeezing a cylinder from opposite sides: 180 deg, whatever the normals' tilt along the approach
+    n = np.array([[1.0, 0.0, 0.3], [-1.0, 0.0, -0.5]])
+    assert wrap_opposition_deg(n, ["f1", "f2"], down) == pytest.approx(180.0)
+    # at right angles: 90; the widest pair counts
+    n = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-0.5, math.sqrt(3) / 2, 0.0]])
+    assert wrap_opposition_deg(n[:2], ["f1", "f2"], down) == pytest.approx(90.0)
+    assert wrap_opposition_deg(n, ["f1", "f2", "f3"], down) == pytest.approx(120.0)
+    # the two links of one finger oppose nothing, and neither does the palm (None) or a normal along the approach
+    n = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [-1.0, 0.0, 0.0]])
+    assert wrap_opposition_deg(n[:2], ["f1", "f1"], down) == -1.0
+    assert wrap_opposition_deg(n[:2], ["f1", None], down) == -1.0
+    assert wrap_opposition_deg(n[[0, 2]], ["f1", "f2"], down) == -1.0
+    assert wrap_opposition_deg(n, ["f1", "f1", "f2", None], down) == -1.0
+    assert wrap_opposition_deg(n, ["f1", "f2", "f2", None], down) == pytest.approx(180.0)
+    # seen along another approach the same normals oppose less: along y, (1, 1, 0) and (-1, 1, 1) -> x vs (-1, 0, 1)
+    n = np.array([[1.0, 1.0, 0.0], [-1.0, 1.0, 1.0]])
+    assert wrap_opposition_deg(n, ["f1", "f2"], np.array([0.0, 1.0, 0.0])) == pytest.approx(135.0)
+
+
+def test_power_candidates_need_fingers_that_oppose_across_the_approach(hands, bottle):
+    """Without the opposition rule the SDH's power family on the bottle keeps wraps whose fingers touch
+    one side only; with it every power candidate has two fingers at least power_opposition_deg apart."""
+    sdh = hands["sdh"]
+    finger = {ln: f for f, spec in sdh.fingers.items() for ln in spec.links}
+    axis = np.asarray(sdh.approach_axis)
+
+    def widest(df):
+        out = []
+        for _, r in df.iterrows():
+            R = Rotation.from_quat([r.qx, r.qy, r.qz, r.qw]).as_matrix()
+            out.append(wrap_opposition_deg(np.reshape(r.contact_normals, (-1, 3)),
+                                           [finger.get(ln) for ln in r.contact_links], R @ axis))
+        return np.array(out)
+
+    kw = dict(seed=3, max_attempts=1500, families={"power": 1.0}, power_approach_spread_deg=30.0)
+    loose, _ = sample_candidates(sdh, bottle, 30, power_opposition_deg=0.0, **kw)
+    strict, summary = sample_candidates(sdh, bottle, 30, **kw)
+    assert (widest(loose) < 120.0).any()
+    assert len(strict) == 30 and (widest(strict) >= 120.0).all()
+    assert summary.set_index(["family", "reason"]).loc[("power", "family_not_met"), "count"] > 0
 
 
 def test_a_family_that_finds_nothing_is_retired_counted_and_warned(hands, caplog):
