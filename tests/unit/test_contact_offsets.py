@@ -1,0 +1,46 @@
+"""benchmarks/contact_offsets.py: planned-vs-realised contact offsets split along the planned normal and across it."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+spec = importlib.util.spec_from_file_location("contact_offsets", REPO / "benchmarks/contact_offsets.py")
+co = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(co)
+
+
+def test_offsets_split_into_the_normal_and_the_tangential_part_on_touching_links_of_nominal_executions():
+    # planned: two contacts, normals into the object along -x and +y
+    cands = pd.DataFrame({"grasp_id": ["g"], "contact_links": [["a", "b"]],
+                          "contact_points": [[0.05, 0.0, 0.0, 0.0, -0.05, 0.0]],
+                          "contact_normals": [[-1.0, 0.0, 0.0, 0.0, 1.0, 0.0]],
+                          "q_final": [[0.1, 0.2, 0.3]]})
+    # realised: a 1 mm outside its plan and 2 mm up; b not touching; c touching but not planned
+    execs = pd.DataFrame({"grasp_id": ["g", "g", "g"], "nominal": [True, False, True],
+                          "outcome": ["success", "success", "excluded"],
+                          "realised_links": [["a", "c"]] * 3,
+                          "realised_points": [[0.051, 0.0, 0.002, 0.0, 0.0, 0.0]] * 3,
+                          "realised_q": [[0.1, 0.2 + math.radians(2.0), 0.3 - math.radians(1.0)]] * 3})
+    d = co.contact_offsets(cands, execs, {"a": [1, 2]})
+    assert list(d["link"]) == ["a"]  # one nominal, non-excluded execution; b did not touch, c was not planned
+    r = d.iloc[0]
+    assert r["normal_mm"] == pytest.approx(-1.0)  # outside the planned point: against the inward normal
+    assert r["tangential_mm"] == pytest.approx(2.0)
+    assert r["offset_mm"] == pytest.approx(math.sqrt(5.0))
+    assert r["turn_deg"] == pytest.approx(3.0)
+    s = co.summarise(d)
+    assert s["contacts"] == 1 and s["within_tol"] == 1.0
+
+
+def test_finger_chains_run_from_the_finger_root_down_to_the_link():
+    hand = {"joints": [{"name": "spread", "child": "knuckle"}, {"name": "j1", "child": "prox"},
+                       {"name": "j2", "child": "dist"}, {"name": "k1", "child": "other"}],
+            "fingers": {"f": {"joints": ["j1", "j2"], "links": ["prox", "dist"]},
+                        "g": {"joints": ["k1"], "links": ["other"]}}}
+    assert co.finger_chains(hand) == {"prox": [1], "dist": [1, 2], "other": [3]}
