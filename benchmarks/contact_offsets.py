@@ -41,7 +41,7 @@ sys.path.insert(0, str(REPO / "src"))
 from graspqm.convex import convex_decomposition, convex_parts_text  # noqa: E402
 from graspqm.hands import load_hand  # noqa: E402
 from graspqm.objects import ObjectModel, load_object  # noqa: E402
-from graspqm.realised import MATCH_TOL  # noqa: E402
+from graspqm.realised import MATCH_TOL, compare_to_plan  # noqa: E402
 from graspqm.simulation import run_shard  # noqa: E402
 from graspqm.tables import markdown_table  # noqa: E402
 
@@ -162,11 +162,13 @@ def rerun_table(results: Path, cfg: dict, pairs: list[str], n: int, caps: list[i
                                NOMINAL_ONLY, cfg["seed"])
             ran = ex[ex["steps"] > 0]
             d = contact_offsets(cands, ex)
+            voting = ex[ex["nominal"] & (ex["outcome"] != "excluded")]
+            follows = compare_to_plan(voting, cands)["follows_plan"]
             rows.append({"hand": hand, "object": obj, "max_part_vertices": cap, "parts": len(res.parts),
                          "vertices": int(sum(len(p.vertices) for p in res.parts)),
                          "hausdorff_mm": round(1e3 * float(res.hausdorff.get("hausdorff", float("nan"))), 2),
-                         "executions": len(ran), "success": round(float((ran["outcome"] == "success").mean()), 3),
-                         **summarise(d),
+                         "executions": len(voting), "stable": round(float((voting["outcome"] == "stable").mean()), 3),
+                         **summarise(d), "follows_plan": round(float(follows.mean()), 3),
                          "us_per_step": round(1e6 * float(ran["step_seconds"].sum() / max(ran["steps"].sum(), 1)), 1)})
     return pd.DataFrame(rows)
 
@@ -189,7 +191,7 @@ def main(argv=None) -> int:
                 f"{a.results} --commit {a.commit} --rerun {' '.join(a.rerun)} --candidates {a.candidates} "
                 f"--part-caps {' '.join(map(str, a.part_caps))}` (commit {a.commit}, {platform.node()}); nominal "
                 f"executions of the study's candidates, the object's parts made at each `max_part_vertices` "
-                f"(0: as coacd made them); `within_tol`: contacts within {tol:g} mm.\n\n"
+                f"(0: as coacd made them); `executions`: nominal, not excluded; `stable`: their share that held; `within_tol`: contacts within {tol:g} mm; `follows_plan`: executions with the planned links and every contact within {tol:g} mm.\n\n"
                 + markdown_table(t) + "\n")
     else:
         per_pair, by_turn = study_tables(a.results)

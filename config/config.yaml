@@ -75,7 +75,7 @@ object_prep:
     max_tries: 2            # coacd runs at most, the threshold halved each time while above the bound
     max_convex_hull: 128    # at most this many parts per object
     preprocess_resolution: 30
-    max_part_vertices: 64   # at most this many vertices per coacd part (0: no cap)
+    max_part_vertices: 256  # at most this many vertices per coacd part (0: no cap); 64 moved contacts (docs/objects.md, "The vertex cap")
 
 candidates:                 # graspqm.planning.candidates; mm where it says so
   n_accepted: 250           # accepted candidates per hand x object (hands may override)

@@ -46,7 +46,7 @@ DEFAULT_CONVEX: dict[str, Any] = {
     "max_hausdorff_mm": 2.0,
     "max_tries": 2,
     "refine_factor": 0.5,
-    "max_part_vertices": 64,
+    "max_part_vertices": 256,
     "threshold": 0.03,
     "max_convex_hull": 128,
     "preprocess_mode": "auto",

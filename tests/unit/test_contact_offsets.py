@@ -23,7 +23,7 @@ def test_offsets_split_into_the_normal_and_the_tangential_part_on_touching_links
                           "q_final": [[0.1, 0.2, 0.3]]})
     # realised: a 1 mm outside its plan and 2 mm up; b not touching; c touching but not planned
     execs = pd.DataFrame({"grasp_id": ["g", "g", "g"], "nominal": [True, False, True],
-                          "outcome": ["success", "success", "excluded"],
+                          "outcome": ["stable", "stable", "excluded"],
                           "realised_links": [["a", "c"]] * 3,
                           "realised_points": [[0.051, 0.0, 0.002, 0.0, 0.0, 0.0]] * 3,
                           "realised_q": [[0.1, 0.2 + math.radians(2.0), 0.3 - math.radians(1.0)]] * 3})

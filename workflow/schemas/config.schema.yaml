@@ -136,7 +136,7 @@ properties:
           max_tries: {type: integer, minimum: 1, default: 2, description: "coacd runs at most per object; each rerun halves the threshold (refine_factor)."}
           refine_factor: {type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.5, description: "Threshold factor from one coacd run to the next."}
           max_convex_hull: {type: integer, default: 128, description: "Upper bound on the number of parts (-1 = no bound)."}
-          max_part_vertices: {type: integer, minimum: 0, default: 64, description: "Each of coacd's parts simplified to at most this many vertices (0 = as coacd made it; a convex object's own hull is kept whole)."}
+          max_part_vertices: {type: integer, minimum: 0, default: 256, description: "Each of coacd's parts simplified to at most this many vertices (0 = as coacd made it; a convex object's own hull is kept whole)."}
           preprocess_resolution: {type: integer, minimum: 10, default: 30, description: "coacd manifold pre-processing resolution."}
 
   candidates:
