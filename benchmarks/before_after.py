@@ -9,6 +9,11 @@ text columns (or ``--key``), with a ``run`` column naming each run, into one Mar
 
 ``RUN_A``/``RUN_B`` are directories holding ``results/``. ``--where COL=VALUE`` keeps the
 rows where a column has that value (in tables that have the column).
+
+A run whose ``results/`` is gone can still be compared from a comparison written earlier:
+give that Markdown file (``benchmarks/results/before_after_C.md``) as ``RUN_A`` or ``RUN_B``
+and the run's label in ``--labels``; its rows with that ``run`` are read back (as rounded
+there, to 3 decimals).
 """
 
 from __future__ import annotations
@@ -45,6 +50,48 @@ def before_after(a: pd.DataFrame, b: pd.DataFrame, labels: tuple[str, str], key:
     return both[key + ["run"] + [c for c in both.columns if c not in key and c != "run"]].reset_index(drop=True)
 
 
+def tables_from_markdown(text: str) -> dict[str, pd.DataFrame]:
+    """The tables of a :func:`main` output, by name (the ``## heading`` with ``_`` for spaces);
+    cells that read as numbers become numbers ("nan" too)."""
+    out, name, lines = {}, None, []
+
+    def flush():
+        if name and len(lines) >= 2:
+            head = [c.strip() for c in lines[0].strip().strip("|").split("|")]
+            rows = [[c.strip() for c in ln.strip().strip("|").split("|")] for ln in lines[2:]]
+            df = pd.DataFrame(rows, columns=head)
+            for c in df.columns:
+                num = pd.to_numeric(df[c], errors="coerce")
+                if num.notna().sum() == (df[c].str.lower() != "nan").sum():
+                    df[c] = num
+            out[name] = df
+
+    for ln in text.splitlines():
+        if ln.startswith("## "):
+            flush()
+            name, lines = ln[3:].strip().replace(" ", "_"), []
+        elif ln.startswith("|") and name:
+            lines.append(ln)
+    flush()
+    return out
+
+
+def _table(run: Path, name: str, label: str) -> pd.DataFrame:
+    """``results/tables/NAME.csv`` of a run directory, or the rows of run ``label`` in an earlier output."""
+    if run.suffix == ".md":
+        tables = tables_from_markdown(run.read_text())
+        if name not in tables:
+            raise SystemExit(f"{run}: no table '{name.replace('_', ' ')}'")
+        df = tables[name]
+        if label not in set(df["run"]):
+            raise SystemExit(f"{run}: table '{name.replace('_', ' ')}' has no rows of run {label}")
+        return df[df["run"] == label].drop(columns=["run"]).reset_index(drop=True)
+    path = run / "results" / "tables" / f"{name}.csv"
+    if not path.is_file():
+        raise SystemExit(f"{path}: not found")
+    return pd.read_csv(path)
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("run_a", type=Path)
@@ -60,11 +107,8 @@ def main(argv=None) -> int:
              f"--names {' '.join(args.names)}" + "".join(f" --where {w}" for w in args.where) + "`\n"]
     for name in args.names:
         tables = []
-        for run in (args.run_a, args.run_b):
-            path = run / "results" / "tables" / f"{name}.csv"
-            if not path.is_file():
-                raise SystemExit(f"{path}: not found")
-            df = pd.read_csv(path)
+        for run, label in zip((args.run_a, args.run_b), labels):
+            df = _table(run, name, label)
             for w in args.where:
                 col, _, value = w.partition("=")
                 if col in df.columns:
