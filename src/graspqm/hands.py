@@ -27,7 +27,7 @@ from .errors import InputError
 from .io import read_yaml
 from .planning.closing_rule import RULES, make_rule
 from .planning.families import FAMILIES
-from .urdf import MOVABLE, Joint, ancestors, parse_urdf
+from .urdf import MOVABLE, Joint, ancestors, collision_mesh, parse_urdf
 
 log = logging.getLogger(__name__)
 
@@ -278,44 +278,18 @@ class HandModel:
         return float(sum(self.link_masses.values()))
 
     def link_meshes(self, link: str):
-        """The link's collision geometry merged into one mesh in the link frame.
-
-        Primitives become meshes (cylinders with 32 sides, spheres icospheres);
-        mesh files are loaded once and cached. A link without collision geometry
-        gives an empty mesh.
+        """The link's collision geometry merged into one mesh in the link frame
+        (:func:`graspqm.urdf.collision_mesh`), loaded once and cached.
 
         Returns
         -------
         trimesh.Trimesh
             A copy: changing it does not change the cache.
         """
-        import trimesh
-
         if link not in self.urdf.links:
             raise KeyError(f"{self.name}: no link {link!r}")
         if link not in self._mesh_cache:
-            parts = []
-            for g in self.urdf.links[link].collisions:
-                if g.kind == "box":
-                    m = trimesh.creation.box(extents=g.size)
-                elif g.kind == "cylinder":
-                    m = trimesh.creation.cylinder(radius=g.size[0], height=g.size[1], sections=32)
-                elif g.kind == "sphere":
-                    m = trimesh.creation.icosphere(subdivisions=2, radius=g.size[0])
-                else:
-                    try:
-                        m = trimesh.load(g.filename, force="mesh")
-                    except Exception as e:  # trimesh raises many types on a bad file
-                        raise InputError(g.filename, f"cannot load mesh of link {link}: {e}") from None
-                    m = m.copy()
-                    m.apply_scale(np.asarray(g.scale, dtype=float))
-                m.apply_transform(g.origin)
-                parts.append(m)
-            if parts:
-                mesh = trimesh.util.concatenate(parts) if len(parts) > 1 else parts[0]
-            else:
-                mesh = trimesh.Trimesh()
-            self._mesh_cache[link] = mesh
+            self._mesh_cache[link] = collision_mesh(self.urdf.links[link])
         return self._mesh_cache[link].copy()
 
 

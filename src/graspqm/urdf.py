@@ -227,6 +227,37 @@ def parse_urdf(path: str | os.PathLike) -> Urdf:
     return Urdf(path, root.get("name", path.stem), links, tuple(joints), roots[0])
 
 
+def collision_mesh(link: Link):
+    """A link's collision elements merged into one ``trimesh.Trimesh`` in the link frame.
+
+    Primitives become meshes (cylinders with 32 sides, spheres icospheres); a link without
+    collision geometry gives an empty mesh. A mesh file that will not load raises
+    :class:`InputError` naming it.
+    """
+    import trimesh  # only the planner and the renders need meshes, not a URDF's reader
+
+    parts = []
+    for g in link.collisions:
+        if g.kind == "box":
+            m = trimesh.creation.box(extents=g.size)
+        elif g.kind == "cylinder":
+            m = trimesh.creation.cylinder(radius=g.size[0], height=g.size[1], sections=32)
+        elif g.kind == "sphere":
+            m = trimesh.creation.icosphere(subdivisions=2, radius=g.size[0])
+        else:
+            try:
+                m = trimesh.load(g.filename, force="mesh")
+            except Exception as e:  # trimesh raises many types on a bad file
+                raise InputError(g.filename, f"cannot load mesh of link {link.name}: {e}") from None
+            m = m.copy()
+            m.apply_scale(np.asarray(g.scale, dtype=float))
+        m.apply_transform(g.origin)
+        parts.append(m)
+    if not parts:
+        return trimesh.Trimesh()
+    return trimesh.util.concatenate(parts) if len(parts) > 1 else parts[0]
+
+
 def ancestors(urdf: Urdf, link: str) -> list[Joint]:
     """Joints from the root down to ``link`` (root first)."""
     by_child = {j.child: j for j in urdf.joints}

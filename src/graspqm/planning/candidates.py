@@ -37,8 +37,8 @@ from ..rng import stream
 from ..transforms import inverse_pose, pose_matrix
 from .approach import ApproachMixin
 from .closing import make_strategy
-from .families import (FAMILIES, Draw, DrawContext, Opposition, opposition, palm_rotations, sample_surface,
-                       wrap_opposition_deg)
+from .families import (FAMILIES, Draw, DrawContext, Opposition, is_power_grasp, opposition, palm_rotations,
+                       sample_surface)
 from .families import draw as draw_attempts
 from .families import draw_families
 from .feasibility import FeasibilityMixin
@@ -71,10 +71,6 @@ def _chunk_size(need: int, accepted: int, attempts: int) -> int:
     if accepted == 0:
         return hi
     return int(min(hi, max(lo, 64 * math.ceil(1.25 * need * attempts / accepted / 64))))
-
-
-# ----------------------------------------------------------------------------------
-# sampling
 
 
 # ----------------------------------------------------------------------------------
@@ -426,18 +422,11 @@ class CandidateSampler(ApproachMixin, FeasibilityMixin):
             crossed_final[ok] = self.self_collision({ln: F[ok] for ln, F in res.frames.items()})
         outcome[idx[crossed_final]] = "self_collision"
         ok &= ~crossed_final
-        # a power grasp is one the palm takes part in and the fingers wrap: the palm side in contact,
-        # at least power_min_fingers fingers touching (the palm and one finger, or the knuckle plane
-        # alone, oppose nothing), and two of them squeezing from opposite sides across the approach
-        # (docs/candidates.md, "The fingers wrap")
         power = ok & (draw.family[idx] == "power")
         for r in np.flatnonzero(power):
             _, nrm, lks = contacts[r]
-            fingers = [self._finger_of.get(ln) for ln in lks]
-            if (not self._palm_side.intersection(lks)
-                    or len({f for f in fingers if f is not None}) < p.power_min_fingers
-                    or (p.power_opposition_deg > 0
-                        and wrap_opposition_deg(nrm, fingers, T_op[r, :3, :3] @ self.axis) < p.power_opposition_deg)):
+            if not is_power_grasp(nrm, lks, self._finger_of, self._palm_side, T_op[r, :3, :3] @ self.axis,
+                                  p.power_min_fingers, p.power_opposition_deg):
                 outcome[idx[r]] = "family_not_met"
                 ok[r] = False
         fo = {ln: frames[ln][idx] for ln in self.links}

@@ -192,6 +192,22 @@ def wrap_opposition_deg(normals: np.ndarray, fingers: list, approach: np.ndarray
     return float(np.degrees(np.arccos(cos[other].min())))
 
 
+def is_power_grasp(normals: np.ndarray, links: list[str], finger_of: dict[str, str], palm_side: set[str],
+                   approach: np.ndarray, min_fingers: int, opposition_deg: float) -> bool:
+    """Does a closed grasp count as a power grasp (docs/candidates.md, "The fingers wrap")?
+
+    The palm takes part and the fingers wrap: a palm-side link in contact, at least
+    ``min_fingers`` fingers touching (the palm and one finger, or the knuckle plane alone,
+    oppose nothing), and, when ``opposition_deg`` > 0, two of them squeezing from opposite
+    sides across the approach (:func:`wrap_opposition_deg` at least ``opposition_deg``).
+    ``finger_of`` maps a link to its finger (links on no finger are absent).
+    """
+    fingers = [finger_of.get(ln) for ln in links]
+    if not palm_side.intersection(links) or len({f for f in fingers if f is not None}) < min_fingers:
+        return False
+    return opposition_deg <= 0 or wrap_opposition_deg(normals, fingers, approach) >= opposition_deg
+
+
 def sample_surface(mesh, n: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     """Area-weighted surface samples: points (n, 3) and their faces (n,) int."""
     area = np.asarray(mesh.area_faces, dtype=float)

@@ -16,8 +16,8 @@ from graspqm.errors import InputError
 from graspqm.hands import load_hand
 from graspqm.objects import ObjectModel, load_mesh, prepare_object
 from graspqm.planning.candidates import CandidateSampler, sample_candidates
-from graspqm.planning.families import (FAMILIES, aligning_roll, antipodal_pairs, downward_cone, free_directions, opposition,
-                                      palm_rotations, wrap_opposition_deg)
+from graspqm.planning.families import (FAMILIES, aligning_roll, antipodal_pairs, downward_cone, free_directions,
+                                      is_power_grasp, opposition, palm_rotations, wrap_opposition_deg)
 from graspqm.planning.sampler_params import SamplerParams
 from graspqm.realised import antipodal_angle
 
@@ -210,6 +210,25 @@ def test_the_sdhs_power_grasps_open_flat_and_touch_its_knuckle_plane(hands, bott
     assert all(len({finger[ln] for ln in links if ln in finger}) >= 2 for links in df["contact_links"])
     prox = [sdh.joint_names.index(f"sdh_f{i}_prox_j") for i in (1, 2, 3)]
     np.testing.assert_allclose(np.stack(df["q_open"].to_numpy())[:, prox], -math.pi / 2, atol=1e-9)
+
+
+def test_a_power_grasp_has_the_palm_side_two_fingers_and_their_opposition():
+    down = np.array([0.0, 0.0, -1.0])
+    finger_of = {"f1_prox": "f1", "f1_dist": "f1", "f2_dist": "f2", "f3_dist": "f3"}
+    palm = {"palm", "f1_base"}
+    # palm pushing down the approach, two fingers squeezing across it from opposite sides
+    n = np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
+    links = ["palm", "f1_dist", "f2_dist"]
+    assert is_power_grasp(n, links, finger_of, palm, down, 2, 120.0)
+    assert not is_power_grasp(n, ["f3_dist", "f1_dist", "f2_dist"], finger_of, palm, down, 2, 120.0)  # no palm side
+    assert is_power_grasp(n, ["f1_base", "f1_dist", "f2_dist"], finger_of, palm, down, 2, 120.0)  # a palm-side base
+    assert not is_power_grasp(n, ["palm", "f1_prox", "f1_dist"], finger_of, palm, down, 2, 120.0)  # one finger
+    assert not is_power_grasp(n, links, finger_of, palm, down, 3, 120.0)  # three fingers asked
+    # the fingers at right angles: too little opposition at 120 deg, enough at 0 (the check off) or 90
+    n90 = np.array([[0.0, 0.0, -1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    assert not is_power_grasp(n90, links, finger_of, palm, down, 2, 120.0)
+    assert is_power_grasp(n90, links, finger_of, palm, down, 2, 90.0)
+    assert is_power_grasp(n90, links, finger_of, palm, down, 2, 0.0)
 
 
 def test_the_wrap_opposition_is_the_widest_angle_between_fingers_seen_along_the_approach():
