@@ -58,6 +58,7 @@ SETTINGS: dict[str, dict] = {
     "t0.03": {"threshold": 0.03, "max_convex_hull": -1, "max_part_vertices": 0, **_ONE},
     "t0.03 parts<=48": {"threshold": 0.03, "max_convex_hull": 48, "max_part_vertices": 0, **_ONE},
     "t0.03 v<=64": {"threshold": 0.03, "max_convex_hull": -1, "max_part_vertices": 64, **_ONE},
+    "t0.03 v<=256": {"threshold": 0.03, "max_convex_hull": -1, "max_part_vertices": 256, **_ONE},
     "t0.03 v<=32": {"threshold": 0.03, "max_convex_hull": -1, "max_part_vertices": 32, **_ONE},
     "t0.03 coacd-decimate 64": {"threshold": 0.03, "max_convex_hull": -1, "decimate": True, "max_ch_vertex": 64,
                                 "max_part_vertices": 0, **_ONE},
