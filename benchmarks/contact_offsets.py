@@ -97,6 +97,47 @@ def summarise(d: pd.DataFrame) -> dict:
             "within_tol": round(float((d["offset_mm"] <= tol).mean()), 3)}
 
 
+#: Bullet's collision margin of a convex mesh (m): contact points lie on the shape inflated by it
+#: (tests/unit/simulation/test_contact_margin.py).
+MARGIN = 0.001
+
+
+def moved_by_margin(execs: pd.DataFrame, margin: float = MARGIN) -> pd.DataFrame:
+    """``execs`` with each realised point moved ``margin`` along its (inward) normal: back onto the
+    object's own surface from the inflated one pybullet reports."""
+    out = execs.copy()
+    moved = []
+    for pts, nrm in zip(execs["realised_points"], execs["realised_normals"]):
+        P = np.asarray(pts, dtype=float).reshape(-1, 3)
+        N = np.asarray(nrm, dtype=float).reshape(-1, 3)
+        N = N / np.maximum(np.linalg.norm(N, axis=1, keepdims=True), 1e-12)
+        moved.append((P + margin * N).ravel().tolist())
+    out["realised_points"] = moved
+    return out
+
+
+def margin_table(pairs: list[tuple[str, pd.DataFrame, pd.DataFrame]]) -> pd.DataFrame:
+    """Per hand: the share of nominal non-excluded executions that follow their plan, and of
+    contacts within tolerance, as recorded and with the points moved back by :data:`MARGIN`."""
+    per = []
+    for hand, cands, execs in pairs:
+        e = execs[execs["nominal"] & (execs["outcome"] != "excluded")]
+        for moved, ex in ((False, e), (True, moved_by_margin(e))):
+            f = compare_to_plan(ex, cands)
+            per.append({"hand": hand, "moved": moved, "executions": len(f), "follows": int(f["follows_plan"].sum()),
+                        "within": int(f["contacts_within_tol"].sum()), "compared": int(f["contacts_compared"].sum())})
+    t = pd.DataFrame(per).groupby(["hand", "moved"], sort=True).sum()
+    rows = []
+    for hand in t.index.get_level_values("hand").unique():
+        raw, moved = t.loc[(hand, False)], t.loc[(hand, True)]
+        rows.append({"hand": hand, "executions": int(raw["executions"]),
+                     "follows_plan": round(raw["follows"] / max(raw["executions"], 1), 3),
+                     "follows_plan_margin_removed": round(moved["follows"] / max(moved["executions"], 1), 3),
+                     "contacts_within_tol": round(raw["within"] / max(raw["compared"], 1), 3),
+                     "contacts_within_tol_margin_removed": round(moved["within"] / max(moved["compared"], 1), 3)})
+    return pd.DataFrame(rows)
+
+
 def finger_chains(hand_json: dict) -> dict[str, list[int]]:
     """link -> indices (in the hand's joint order) of the joints from its finger's root down to it."""
     names = [j["name"] for j in hand_json["joints"]]
@@ -119,7 +160,7 @@ def _shape(props: dict) -> dict:
 
 def study_tables(results: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Per hand x object offsets of a finished study, and per hand by finger turn."""
-    rows, turns = [], []
+    rows, turns, pairs = [], [], []
     for hj in sorted((results / "hands").glob("*/hand.json")):
         h = json.loads(hj.read_text())
         chains = finger_chains(h)
@@ -128,7 +169,9 @@ def study_tables(results: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
             if not ep.is_file():
                 continue
             obj = cp.parent.name
-            d = contact_offsets(pd.read_parquet(cp), pd.read_parquet(ep), chains)
+            cands, execs = pd.read_parquet(cp), pd.read_parquet(ep)
+            pairs.append((h["name"], cands, execs))
+            d = contact_offsets(cands, execs, chains)
             props = json.loads((results / "objects" / obj / "properties.json").read_text())
             rows.append({"hand": h["name"], "object": obj, **summarise(d), **_shape(props)})
             turns.append(d.assign(hand=h["name"]))
@@ -137,7 +180,7 @@ def study_tables(results: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     by_turn = pd.DataFrame([{"hand": h, "finger_turn_deg": b, **summarise(g)}
                             for (h, b), g in t.dropna(subset=["turn_deg"]).groupby(["hand", "finger_turn_deg"],
                                                                                      observed=True, sort=True)])
-    return pd.DataFrame(rows), by_turn
+    return pd.DataFrame(rows), by_turn, margin_table(pairs)
 
 
 def rerun_table(results: Path, cfg: dict, pairs: list[str], n: int, caps: list[int]) -> pd.DataFrame:
@@ -194,7 +237,7 @@ def main(argv=None) -> int:
                 f"(0: as coacd made them); `executions`: nominal, not excluded; `stable`: their share that held; `within_tol`: contacts within {tol:g} mm; `follows_plan`: executions with the planned links and every contact within {tol:g} mm.\n\n"
                 + markdown_table(t) + "\n")
     else:
-        per_pair, by_turn = study_tables(a.results)
+        per_pair, by_turn, margin = study_tables(a.results)
         text = (f"# Realised against planned contacts: along the normal and across it\n\n`python "
                 f"benchmarks/contact_offsets.py {a.results} --commit {a.commit}` (study of commit {a.commit}); "
                 f"nominal non-excluded executions, planned contacts on links touching at the lift; `normal`: "
@@ -202,7 +245,10 @@ def main(argv=None) -> int:
                 f"lies outside the planned one); `within_tol`: offset within {tol:g} mm.\n\n"
                 + markdown_table(per_pair) + "\n\n## By how far the finger turned from its plan\n\n"
                 "The summed absolute difference of the joints from the finger's root to the contact link, "
-                "realised (at the lift) against planned.\n\n" + markdown_table(by_turn) + "\n")
+                "realised (at the lift) against planned.\n\n" + markdown_table(by_turn) + "\n\n"
+                "## Without Bullet's collision margin\n\nThe realised points as recorded, and moved "
+                f"{1e3 * MARGIN:g} mm along their normal, back from the inflated surface pybullet reports onto the "
+                "object's own.\n\n" + markdown_table(margin) + "\n")
     if a.out:
         a.out.write_text(text)
     print(text)

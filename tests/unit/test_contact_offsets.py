@@ -44,3 +44,20 @@ def test_finger_chains_run_from_the_finger_root_down_to_the_link():
             "fingers": {"f": {"joints": ["j1", "j2"], "links": ["prox", "dist"]},
                         "g": {"joints": ["k1"], "links": ["other"]}}}
     assert co.finger_chains(hand) == {"prox": [1], "dist": [1, 2], "other": [3]}
+
+
+def test_moving_the_realised_points_back_by_the_margin_puts_them_on_the_plan():
+    # planned at x = 50 mm with the normal into the object along -x; realised 1 mm outside (x = 51 mm)
+    cands = pd.DataFrame({"grasp_id": ["g"], "contact_links": [["a"]], "contact_points": [[0.05, 0.0, 0.0]],
+                          "contact_normals": [[-1.0, 0.0, 0.0]]})
+    execs = pd.DataFrame({"grasp_id": ["g"], "trial": [0], "nominal": [True], "outcome": ["stable"],
+                          "realised_links": [["a"]], "realised_points": [[0.051, 0.0, 0.004]],
+                          "realised_normals": [[-2.0, 0.0, 0.0]]})  # not unit: normalised first
+    moved = co.moved_by_margin(execs)
+    assert moved["realised_points"].iloc[0] == pytest.approx([0.050, 0.0, 0.004])
+    assert execs["realised_points"].iloc[0] == [0.051, 0.0, 0.004]  # the input is left alone
+    t = co.margin_table([("h", cands, execs)])
+    # 4.12 mm as recorded, 4 mm moved back: both within 5 mm, one execution that follows its plan
+    assert t.to_dict("records") == [{"hand": "h", "executions": 1, "follows_plan": 1.0,
+                                     "follows_plan_margin_removed": 1.0, "contacts_within_tol": 1.0,
+                                     "contacts_within_tol_margin_removed": 1.0}]
