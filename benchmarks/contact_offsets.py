@@ -138,6 +138,37 @@ def margin_table(pairs: list[tuple[str, pd.DataFrame, pd.DataFrame]]) -> pd.Data
     return pd.DataFrame(rows)
 
 
+def missing_links(cands: pd.DataFrame, execs: pd.DataFrame) -> pd.DataFrame:
+    """Per nominal non-excluded execution: its family, whether a planned link does not touch at the
+    lift (``missing``), how many links touch, the object's shift and whether it held."""
+    plan = cands.set_index("grasp_id")
+    e = execs[execs["nominal"] & (execs["outcome"] != "excluded")]
+    rows = []
+    for r in e.itertuples():
+        c = plan.loc[r.grasp_id]
+        touching = set(r.realised_links)
+        rows.append({"family": c["family"], "missing": any(ln not in touching for ln in c["contact_links"]),
+                     "planned_links": len(c["contact_links"]), "touching_links": len(touching),
+                     "closing_shift_mm": float(r.closing_shift_mm), "stable": r.outcome == "stable"})
+    return pd.DataFrame(rows, columns=["family", "missing", "planned_links", "touching_links", "closing_shift_mm",
+                                       "stable"])
+
+
+def missing_table(per_hand: dict[str, list[pd.DataFrame]]) -> pd.DataFrame:
+    """Per hand x family x missing: executions, their share, links planned and touching, shift, held share."""
+    rows = []
+    for hand, parts in per_hand.items():
+        d = pd.concat(parts, ignore_index=True)
+        for (fam, miss), g in d.groupby(["family", "missing"], sort=True):
+            rows.append({"hand": hand, "family": fam, "a_planned_link_missing": bool(miss), "executions": len(g),
+                         "share_of_family": round(len(g) / int((d["family"] == fam).sum()), 3),
+                         "planned_links_mean": round(float(g["planned_links"].mean()), 2),
+                         "touching_links_mean": round(float(g["touching_links"].mean()), 2),
+                         "closing_shift_median_mm": round(float(g["closing_shift_mm"].median()), 2),
+                         "stable": round(float(g["stable"].mean()), 3)})
+    return pd.DataFrame(rows)
+
+
 def finger_chains(hand_json: dict) -> dict[str, list[int]]:
     """link -> indices (in the hand's joint order) of the joints from its finger's root down to it."""
     names = [j["name"] for j in hand_json["joints"]]
@@ -160,7 +191,7 @@ def _shape(props: dict) -> dict:
 
 def study_tables(results: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Per hand x object offsets of a finished study, and per hand by finger turn."""
-    rows, turns, pairs = [], [], []
+    rows, turns, pairs, missing = [], [], [], {}
     for hj in sorted((results / "hands").glob("*/hand.json")):
         h = json.loads(hj.read_text())
         chains = finger_chains(h)
@@ -171,6 +202,7 @@ def study_tables(results: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
             obj = cp.parent.name
             cands, execs = pd.read_parquet(cp), pd.read_parquet(ep)
             pairs.append((h["name"], cands, execs))
+            missing.setdefault(h["name"], []).append(missing_links(cands, execs))
             d = contact_offsets(cands, execs, chains)
             props = json.loads((results / "objects" / obj / "properties.json").read_text())
             rows.append({"hand": h["name"], "object": obj, **summarise(d), **_shape(props)})
@@ -180,7 +212,7 @@ def study_tables(results: Path) -> tuple[pd.DataFrame, pd.DataFrame]:
     by_turn = pd.DataFrame([{"hand": h, "finger_turn_deg": b, **summarise(g)}
                             for (h, b), g in t.dropna(subset=["turn_deg"]).groupby(["hand", "finger_turn_deg"],
                                                                                      observed=True, sort=True)])
-    return pd.DataFrame(rows), by_turn, margin_table(pairs)
+    return pd.DataFrame(rows), by_turn, margin_table(pairs), missing_table(missing)
 
 
 def rerun_table(results: Path, cfg: dict, pairs: list[str], n: int, caps: list[int]) -> pd.DataFrame:
@@ -237,7 +269,7 @@ def main(argv=None) -> int:
                 f"(0: as coacd made them); `executions`: nominal, not excluded; `stable`: their share that held; `within_tol`: contacts within {tol:g} mm; `follows_plan`: executions with the planned links and every contact within {tol:g} mm.\n\n"
                 + markdown_table(t) + "\n")
     else:
-        per_pair, by_turn, margin = study_tables(a.results)
+        per_pair, by_turn, margin, missing = study_tables(a.results)
         text = (f"# Realised against planned contacts: along the normal and across it\n\n`python "
                 f"benchmarks/contact_offsets.py {a.results} --commit {a.commit}` (study of commit {a.commit}); "
                 f"nominal non-excluded executions, planned contacts on links touching at the lift; `normal`: "
@@ -248,7 +280,9 @@ def main(argv=None) -> int:
                 "realised (at the lift) against planned.\n\n" + markdown_table(by_turn) + "\n\n"
                 "## Without Bullet's collision margin\n\nThe realised points as recorded, and moved "
                 f"{1e3 * MARGIN:g} mm along their normal, back from the inflated surface pybullet reports onto the "
-                "object's own.\n\n" + markdown_table(margin) + "\n")
+                "object's own.\n\n" + markdown_table(margin) + "\n\n"
+                "## A planned link not touching at the lift, by family\n\nNominal non-excluded executions; "
+                "`touching_links_mean`: links touching the object at the lift.\n\n" + markdown_table(missing) + "\n")
     if a.out:
         a.out.write_text(text)
     print(text)

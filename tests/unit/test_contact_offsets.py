@@ -61,3 +61,18 @@ def test_moving_the_realised_points_back_by_the_margin_puts_them_on_the_plan():
     assert t.to_dict("records") == [{"hand": "h", "executions": 1, "follows_plan": 1.0,
                                      "follows_plan_margin_removed": 1.0, "contacts_within_tol": 1.0,
                                      "contacts_within_tol_margin_removed": 1.0}]
+
+
+def test_missing_links_are_counted_per_family_on_nominal_voting_executions():
+    cands = pd.DataFrame({"grasp_id": ["p", "q"], "family": ["precision", "power"],
+                          "contact_links": [["a", "b"], ["palm", "a", "b"]]})
+    execs = pd.DataFrame({"grasp_id": ["p", "p", "q", "q"], "nominal": [True, True, True, False],
+                          "outcome": ["unstable", "excluded", "stable", "stable"],
+                          "realised_links": [["a"], [], ["palm", "a", "b"], ["a"]],
+                          "closing_shift_mm": [0.5, 0.0, 1.0, 9.0]})
+    d = co.missing_links(cands, execs)
+    assert d[["family", "missing", "touching_links", "stable"]].values.tolist() == [["precision", True, 1, False],
+                                                                                 ["power", False, 3, True]]
+    t = co.missing_table({"h": [d]})
+    assert t[["family", "a_planned_link_missing", "executions", "share_of_family"]].values.tolist() == [
+        ["power", False, 1, 1.0], ["precision", True, 1, 1.0]]
