@@ -46,11 +46,13 @@ benchmarks: venv
 	$(BIN)/python benchmarks/run_all.py
 
 ## The three hands on four real models that pybullet ships (config/real_objects.yaml), in runs/real_objects;
-## its families table goes to benchmarks/results/real_objects_families.md (stamped with commit and machine).
+## its families and label tables go to benchmarks/results/real_objects_{families,labels}.md (stamped with commit and machine).
 real-objects: venv
 	$(BIN)/snakemake --cores $(CORES) --configfile config/real_objects.yaml --directory runs/real_objects
 	$(BIN)/python benchmarks/stamp_table.py runs/real_objects/results/tables/families.md \
 		benchmarks/results/real_objects_families.md "make real-objects (config/real_objects.yaml)"
+	$(BIN)/python benchmarks/stamp_table.py runs/real_objects/results/tables/label_sensitivity.md \
+		benchmarks/results/real_objects_labels.md "make real-objects (config/real_objects.yaml)"
 
 clean-results:
 	rm -rf results/* .snakemake logs
