@@ -36,7 +36,7 @@ from scipy.spatial import ConvexHull, QhullError
 from ..collision import ObjectCollider
 from ..geometry import LinkGeometry, bvh
 from ..kinematics import fk
-from .closing_rule import ClosingRule, ancestor_joints, make_rule
+from .closing_rule import ClosingRule, ancestor_joints, make_rule, pressing_joints
 
 #: Links within this distance (m) of the object count as touching and stop closing.
 TOUCH_TOL = 5e-4
@@ -334,9 +334,30 @@ class ClosingStrategy:
         return st
 
     # --- what the rule decides -------------------------------------------------
-    def on_touch(self, chain: Chain, k: int, active: np.ndarray) -> np.ndarray:
+    def on_touch(self, chain: Chain, k: int, active: np.ndarray, pressing: np.ndarray | None = None) -> np.ndarray:
         """Joints still moving after link ``k`` of ``chain`` touched: (m,) bool (the rule's touch)."""
-        return self.rule.touch(self._finger_index[chain.name], k, active)
+        return self.rule.touch(self._finger_index[chain.name], k, active, pressing)
+
+    def _touch(self, ch: Chain, f: int, k: int, act: np.ndarray, near, frames, r: int, normal_speed):
+        """Link ``k`` touched: the rule's new active set and its step plan. ``near``: the
+        (point, inward normal) of each surface within tol, palm frame, or None when not
+        known; a joint goes on only if it presses none of them (:func:`pressing_joints`).
+        A link that keeps moving gets its normal speed under the joints still moving it."""
+        pressing = None
+        if near is not None:
+            movers = [i for i in range(len(ch.q_index)) if act[i] and ch.moves[k, i]]
+            pressing = np.zeros(len(ch.q_index), dtype=bool)
+            for point, normal in near:
+                if not movers:
+                    break
+                v = np.array([self._point_velocity(ch, [i], point, frames, r) for i in movers])
+                pressing[movers] |= pressing_joints(v, normal)
+        act = self.on_touch(ch, k, act, pressing)
+        now = self._plan(f, ch, act)
+        if near and now.movers[k]:
+            point, normal = near[0]
+            normal_speed[k] = float(normal @ self._point_velocity(ch, now.movers[k], point, frames, r))
+        return act, now
 
     # --- shared machinery -------------------------------------------------------
     def _chain(self, finger) -> Chain:
@@ -453,6 +474,7 @@ class ClosingStrategy:
                 continue
             F = frames[ch.links[k]][r]
             table_h = math.inf
+            near = []  # (point, inward normal) of each surface within tol: what the touch is against
             if table is not None:
                 # the table: the lowest hull vertex's height; a guess that went under it is undone
                 V = geo.vertices @ F[:3, :3].T + F[:3, 3]
@@ -464,15 +486,17 @@ class ClosingStrategy:
                     return
                 dist[k] = table_h = max(float(h[low]), 0.0)
                 normal_speed[k] = -float(table[:3] @ self._point_velocity(ch, now.movers[k], V[low], frames, r))
+                if table_h <= self.tol:
+                    near.append((V[low], -np.asarray(table[:3], dtype=float)))
             if not reach[k]:
                 if dist[k] <= self.tol:
                     touched[c, offsets[f] + k] = True
                     on_table[c] = True
-                    act = self.on_touch(ch, k, act)
-                    now = self._plan(f, ch, act)
+                    act, now = self._touch(ch, f, k, act, near, frames, r, normal_speed)
                 continue
             geo.set_transform(F)
             prox = collider.distance(geo, coarse=True)
+            known = False
             if prox.colliding:
                 key = (c, f)
                 if key in saved:
@@ -487,12 +511,19 @@ class ClosingStrategy:
                 if prox.distance > 0 and np.all(np.isfinite(prox.link_point)):
                     n = (prox.point - prox.link_point) / prox.distance
                     normal_speed[k] = n @ self._point_velocity(ch, now.movers[k], prox.link_point, frames, r)
+                    known = True
+                    if prox.distance <= self.tol:
+                        near.insert(0, (prox.link_point, n))
+            elif prox.distance <= self.tol and prox.distance > 0 and np.all(np.isfinite(prox.link_point)):
+                known = True  # the table is nearer, the object within tol too: both resist
+                near.append((prox.link_point, (prox.point - prox.link_point) / prox.distance))
             if dist[k] <= self.tol:
                 touched[c, offsets[f] + k] = True
                 if table_h <= self.tol:
                     on_table[c] = True
-                act = self.on_touch(ch, k, act)
-                now = self._plan(f, ch, act)  # the links measured stay those of the round's start
+                # a touch with no measured normal (a sliver of overlap) stops every joint moving the link
+                act, now = self._touch(ch, f, k, act, near if (known or table_h <= self.tol) else None,
+                                       frames, r, normal_speed)
         saved.pop((c, f), None)
         if act.any():
             self._step(c, f, ch, q, act, dist, normal_speed, active, saved)

@@ -16,8 +16,13 @@ The rule, per finger (joints and links base -> tip):
 
 - While closing, every joint of a finger moves at its signed rate per unit of the
   closing parameter (:meth:`ClosingRule.rates`).
-- When link ``k`` touches the object, every joint that moves link ``k`` stops:
-  moving it further would push the link into the object (:meth:`ClosingRule.touch`).
+- When link ``k`` touches the object, every joint that moves link ``k`` *into* the
+  object stops: moving it further would push the link into the object
+  (:meth:`ClosingRule.touch`). A joint whose motion carries the touching point out of
+  the object or along its surface (:func:`pressing_joints`: the point's velocity from
+  that joint alone has no component along the inward normal) is not resisted there and
+  goes on: a fingertip that grazes past an edge keeps curling, in the planner as in
+  the physics, where it would otherwise slide off in the hold.
   A joint whose link is resisted without a seen touch (its torque reaches the strain
   threshold) counts as a touch of its child link (:meth:`ClosingRule.stall`).
 - A joint at its closing limit stops.
@@ -32,7 +37,8 @@ The three strategies:
     One motor per finger drives the proximal joint and, coupled (distal = ratio x
     proximal + offset), the distal joint. A touch on either link stops the proximal
     (the clutch breaks away and the proximal stays where it is); the distal goes on
-    alone until its own link touches, when the motor stalls. A proximal touch leaves
+    alone until its own link touches where the distal's turn presses it into the
+    object, when the motor stalls. A proximal touch leaves
     the distal closing; a distal touch stops both. Hold: proximal ``lock`` (the clutch
     keeps it), distal ``grip`` at the stall torque.
 ``tactile_stop`` (Schunk SDH)
@@ -54,6 +60,34 @@ from ..errors import InputError
 
 #: A finger joint's hold once the hand has closed.
 HOLD_MODES = ("lock", "grip")
+
+#: A joint presses a touching point into the object when the cosine between the point's
+#: velocity from that joint alone and the inward normal exceeds this: 0, any inward
+#: component at all. Motion along the surface or away from it meets no resistance there.
+PRESS_COS = 0.0
+
+
+def pressing_joints(velocities, normal) -> np.ndarray:
+    """Which joints push a touching point into the object.
+
+    Parameters
+    ----------
+    velocities : (m, 3) float
+        The point's velocity from each joint alone, at its closing rate (any frame).
+    normal : (3,) float
+        The contact's normal pointing into the object, same frame.
+
+    Returns
+    -------
+    (m,) bool
+        True where the cosine between the velocity and the normal exceeds
+        :data:`PRESS_COS`; False for a joint that does not move the point.
+    """
+    v = np.asarray(velocities, dtype=float).reshape(-1, 3)
+    n = np.asarray(normal, dtype=float)
+    speed = np.linalg.norm(v, axis=1)
+    along = v @ n / max(float(np.linalg.norm(n)), 1e-300)
+    return (speed > 1e-12) & (along > PRESS_COS * speed)
 
 
 @dataclass(frozen=True)
@@ -137,9 +171,17 @@ class ClosingRule:
         """Active joints at the start: those with a rate and ``room`` (per finger, (m,) float >= 0) to close."""
         return [(f.rates != 0) & (np.asarray(r, dtype=float) > 1e-12) for f, r in zip(self.fingers, room)]
 
-    def touch(self, f: int, k: int, active: np.ndarray) -> np.ndarray:
-        """Joints of finger ``f`` still moving after its link ``k`` touched: (m,) bool."""
-        return active & ~self.fingers[f].moves[k]
+    def touch(self, f: int, k: int, active: np.ndarray, pressing: np.ndarray | None = None) -> np.ndarray:
+        """Joints of finger ``f`` still moving after its link ``k`` touched: (m,) bool.
+
+        ``pressing`` ((m,) bool, :func:`pressing_joints`): the joints whose motion pushes the
+        touching point into the object; only those of them that move link ``k`` stop. None:
+        every joint moving link ``k`` counts as pressing (a touch whose point and normal are
+        not known, or a stall)."""
+        stop = self.fingers[f].moves[k]
+        if pressing is not None:
+            stop = stop & np.asarray(pressing, dtype=bool)
+        return active & ~stop
 
     def holds(self, f: int, touched: np.ndarray) -> tuple:
         """Each joint's hold of finger ``f`` once closed, given which of its links touched ((n_l,) bool).
@@ -193,9 +235,9 @@ class Breakaway(ClosingRule):
                 raise InputError(hand.sidecar_path, f"closing strategy 'breakaway': every joint of finger {fn} must "
                                  f"be coupled to DOF {d.name}", f"dofs.{d.name}.joints")
 
-    def touch(self, f, k, active):
-        out = active & ~self.fingers[f].moves[k]
-        out[0] = False  # the clutch breaks away on any resisted link: the proximal stays where it is
+    def touch(self, f, k, active, pressing=None):
+        out = super().touch(f, k, active, pressing)
+        out[0] = False  # the clutch breaks away on any touched link: the proximal stays where it is
         return out
 
     def joint_holds(self, finger):

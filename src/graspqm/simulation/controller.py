@@ -5,7 +5,9 @@ once the hand has closed) is :mod:`graspqm.planning.closing_rule`, the one the k
 planner follows too. This controller feeds it what the physics sees:
 
 - a link *touches* when pybullet's closest distance between it and the object is at
-  most ``tol`` (the planner's touch tolerance, 0.5 mm), and a joint *stalls* when its
+  most ``tol`` (the planner's touch tolerance, 0.5 mm), and the touch stops the joints
+  that press its nearest point into the object (pybullet's closest point and normal,
+  the planner's test), and a joint *stalls* when its
   motor torque has reached the DOF's strain threshold while it moved less than a
   quarter of what it was commanded (a resisted link the distance test missed, e.g.
   another finger or the table). Torque alone is no test: a finger accelerating in free
@@ -35,7 +37,8 @@ import numpy as np
 from dataclasses import dataclass
 
 from ..planning.closing import TOUCH_TOL
-from ..planning.closing_rule import ClosingRule, make_rule
+from ..kinematics import joint_jacobian
+from ..planning.closing_rule import ClosingRule, make_rule, pressing_joints
 
 
 @dataclass
@@ -127,7 +130,7 @@ class ClosingController:
         self.done = not any(a.any() for a in self.active)
         return self.targets
 
-    def update(self, q: np.ndarray, tau: np.ndarray, distance: dict, dt: float) -> np.ndarray:
+    def update(self, q: np.ndarray, tau: np.ndarray, distance: dict, dt: float, contact=None) -> np.ndarray:
         """One controller tick of ``dt`` seconds.
 
         Parameters
@@ -138,6 +141,11 @@ class ClosingController:
             Closest distance (m) of each finger link to the object; a link left out is
             farther than ``slow_zone``.
         dt : float
+        contact : callable, optional
+            ``contact(link) -> (point, normal)``: the touching link's nearest point and the
+            normal into the object, palm frame (or None). With it a touch stops only the
+            joints that press that point into the object (:func:`graspqm.planning.closing_rule.pressing_joints`),
+            as the planner's touch does; without it every joint moving the link stops.
 
         Returns
         -------
@@ -163,7 +171,10 @@ class ClosingController:
             for k, ln in enumerate(f.links):
                 if distance.get(ln, inf) <= tol:
                     self.touched.add(ln)
-                    act = rule.touch(fi, k, act)
+                    pressing = None
+                    if contact is not None and (act & f.moves[k]).any():
+                        pressing = self.pressing(fi, k, q, contact(ln))
+                    act = rule.touch(fi, k, act, pressing)
             if q_prev is not None:
                 for i, j in enumerate(self._q_index[fi]):
                     if abs(taul[j]) >= thresholds[j] and act[i] and abs(ql[j] - q_prev[j]) < 0.25 * commanded[j]:
@@ -194,6 +205,16 @@ class ClosingController:
         self.done = all_done
         self.targets = np.array(targets)
         return self.targets
+
+    def pressing(self, fi: int, k: int, q: np.ndarray, near) -> np.ndarray | None:
+        """(m,) bool: the joints of finger ``fi`` whose motion pushes link ``k``'s touching point
+        into the object; ``near`` = (point, inward normal), palm frame (None: not known)."""
+        if near is None:
+            return None
+        f = self.rule.fingers[fi]
+        point, normal = near
+        J = joint_jacobian(self.hand, np.asarray(q, dtype=float)[None], f.links[k], np.asarray(point)[None])[0]
+        return pressing_joints((J[:, f.q_index] * f.rates).T, normal)
 
     def _moving(self, fi: int, act: np.ndarray):
         """Finger ``fi`` with active joints ``act``: None when none is active, else (the links

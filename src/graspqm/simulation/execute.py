@@ -278,7 +278,7 @@ class _Run:
             if ctl.done:
                 break
             q, tau = w.joint_states()
-            targets = ctl.update(q, tau, w.link_distances(zone), dt)
+            targets = ctl.update(q, tau, w.link_distances(zone), dt, w.touch_point)
             w.set_motors(targets)
             w.step(every)
             self._check_topple()

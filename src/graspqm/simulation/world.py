@@ -369,15 +369,31 @@ class World:
                                         forces=[force_scale * self._caps[i] for i in vel], physicsClientId=c)
 
     def link_distances(self, zone: float) -> dict:
-        """Closest distance (m) of each hand link to the object, for the links within ``zone`` m."""
+        """Closest distance (m) of each hand link to the object, for the links within ``zone`` m
+        (their closest points kept for :meth:`touch_point`)."""
         out: dict = {}
         names = self.link_name
+        nearest = self._nearest = {}
         for pt in p.getClosestPoints(self.hand, self.body, zone, physicsClientId=self.client):
             ln = names[pt[3]]
             d = pt[8]
             if d < out.get(ln, math.inf):
                 out[ln] = d
+                nearest[ln] = pt
         return out
+
+    def touch_point(self, link: str):
+        """The closest point of ``link`` to the object seen by the last :meth:`link_distances`
+        and the normal into the object there, both in the palm frame; None if not seen."""
+        pt = getattr(self, "_nearest", {}).get(link)
+        if pt is None:
+            return None
+        pos, orn = self.palm_pose()
+        inv_pos, inv_orn = p.invertTransform(pos, orn)
+        R = np.array(p.getMatrixFromQuaternion(inv_orn)).reshape(3, 3)
+        point = R @ np.asarray(pt[5]) + np.asarray(inv_pos)
+        # contactNormalOnB points from the object (B) to the hand (A): into the object is its opposite
+        return point, -(R @ np.asarray(pt[7]))
 
     def realised_contacts(self) -> tuple[list, np.ndarray, np.ndarray]:
         """What grasps the object now, per hand link in contact, in the object frame.

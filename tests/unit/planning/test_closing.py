@@ -188,3 +188,105 @@ def test_planner_and_physics_follow_one_rule_object(barrett):
     for f_plan, f_phys in zip(planner.rule.fingers, physics.rule.fingers):
         np.testing.assert_array_equal(f_plan.rates, f_phys.rates)
         np.testing.assert_array_equal(f_plan.moves, f_phys.moves)
+
+
+# ---------------------------------------------------------------- a touch stops the joints that press it
+
+
+def test_pressing_joints_is_the_sign_of_the_inward_velocity():
+    from graspqm.planning.closing_rule import pressing_joints
+
+    n = np.array([0.0, 0.0, 2.0])  # into the object (need not be unit)
+    v = np.array([[0.0, 0.0, 1.0],     # straight in
+                  [1.0, 0.0, 0.01],    # nearly along the surface, a little in
+                  [1.0, 0.0, 0.0],     # along the surface: no resistance there
+                  [0.0, 1.0, -0.5],    # out of the object
+                  [0.0, 0.0, 0.0]])    # the joint does not move the point
+    np.testing.assert_array_equal(pressing_joints(v, n), [True, True, False, False, False])
+
+
+def test_a_touch_stops_only_the_joints_that_press_it(barrett, sdh):
+    br = Breakaway(barrett)
+    act = np.array([True, True])
+    k_dist = br.fingers[0].links.index("bh_f1_dist")
+    # distal touch that the distal's own turn presses: the motor stalls, both stop
+    np.testing.assert_array_equal(br.touch(0, k_dist, act, np.array([True, True])), [False, False])
+    # a grazing fingertip: the clutch breaks away (proximal stops), the distal curls on
+    np.testing.assert_array_equal(br.touch(0, k_dist, act, np.array([True, False])), [False, True])
+    np.testing.assert_array_equal(br.touch(0, k_dist, act, np.array([False, False])), [False, True])
+    np.testing.assert_array_equal(br.touch(0, k_dist, act), [False, False])  # not known: both stop
+    ts = TactileStop(sdh)
+    f = ts.fingers[0]
+    k_tip = len(f.links) - 1
+    both = np.ones(len(f.q_index), dtype=bool)
+    # the tip touches where only the tip joint presses: the joints before it go on
+    pressing = np.zeros(len(f.q_index), dtype=bool)
+    pressing[-1] = True
+    out = ts.touch(0, k_tip, both, pressing)
+    assert not out[-1] and out[:-1].all()
+    assert not ts.touch(0, k_tip, both)[f.moves[k_tip]].any()
+
+
+def _inward_press(hand, s, q, link, T_op):
+    """(distance, cosine of the link's own joint's velocity at its nearest point with the inward normal)."""
+    from graspqm.kinematics import joint_jacobian
+
+    fr = fk(hand, q[None])
+    s.collider.set_pose(inverse_pose(T_op))
+    geo = s.geometry[link]
+    geo.set_transform(fr[link][0])
+    prox = s.collider.distance(geo)
+    n = (prox.point - prox.link_point) / max(prox.distance, 1e-12)
+    j = hand.joint_names.index(next(jn for jn in hand.joint_names if hand.joint(jn).child == link))
+    rule = s.strategy.rule
+    rate = next(fl.rates[list(fl.q_index).index(j)] for fl in rule.fingers if j in fl.q_index)
+    v = joint_jacobian(hand, q[None], link, prox.link_point[None])[0][:, j] * rate
+    return prox.distance, float(v @ n) / max(float(np.linalg.norm(v)), 1e-12)
+
+
+class _EveryTouchStops(Breakaway):
+    """The rule before the press test: any touch stopped every joint moving the link."""
+
+    def touch(self, f, k, active, pressing=None):
+        return super().touch(f, k, active, None)
+
+
+def _distal_presses(barrett, rule=None):
+    """Cosines of each Barrett distal's own turn against the inward normal where it ends
+    touching short of its limit, over 48 placements of a square bar across the palm (offsets
+    across and along the approach, turns about it)."""
+    bar = trimesh.creation.box(extents=(0.05, 0.05, 0.3))
+    s = CandidateSampler(barrett, _object(bar, "bar"), SamplerParams())
+    if rule is not None:
+        s.strategy = make_strategy(barrett, s.geometry, rule=rule)
+    names = barrett.joint_names
+    cosines = []
+    for dx in (-0.04, -0.02, 0.0, 0.02):
+        for dz in (0.06, 0.09, 0.12):
+            for turn in (0.0, 0.6, 1.2, 1.8):
+                c, sn = np.cos(turn), np.sin(turn)
+                # the bar's axis (object z) along palm x turned about the approach, its centre dx
+                # across and dz ahead of the palm
+                R_po = np.array([[c, -sn, 0], [sn, c, 0], [0, 0, 1.0]]) @ np.array(
+                    [[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
+                T_op = inverse_pose(_pose(R_po, [dx, 0.0, dz])[None])[0]
+                res = s.strategy.close(s.q_open(np.atleast_2d([0.0])), inverse_pose(T_op[None]), s.collider)
+                q = res.q[0]
+                for f in ("f1", "f2", "f3"):
+                    jd = names.index(next(jn for jn in names if barrett.joint(jn).child == f"bh_{f}_dist"))
+                    d, cos = _inward_press(barrett, s, q, f"bh_{f}_dist", T_op)
+                    if 0 < d <= s.strategy.tol and q[jd] < barrett.limits[jd, 1] - 1e-6:
+                        cosines.append(cos)
+    return np.array(cosines)
+
+
+def test_no_barrett_distal_stops_at_a_contact_its_own_turn_moves_out_of(barrett):
+    # Wherever a distal link ends touching short of its limit, its own joint's turn presses the
+    # touching point into the object (tangent within 3 deg: the final nearest point on a flat
+    # face may be another point of the patch than the one the touch saw). Under the rule before,
+    # a fingertip that grazed an edge stopped there, and in the physics slid off in the hold.
+    now = _distal_presses(barrett)
+    before = _distal_presses(barrett, _EveryTouchStops(barrett))
+    assert len(now) >= 50 and len(before) >= 50
+    assert now.min() > -0.05, now.min()
+    assert before.min() < -0.05  # the test tells the two rules apart

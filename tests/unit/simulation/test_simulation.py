@@ -581,3 +581,50 @@ def test_skipping_the_clear_approach_keeps_the_outcome_and_saves_steps(box, jaw)
             (full["outcome"], full["failure_mode"], full["failure_phase"])
         assert skip["steps"] < full["steps"]
     assert rows[3.0][0]["outcome"] == "stable" and rows[3.0][1]["failure_mode"] == "approach_collision"
+
+
+def test_breakaway_distal_curls_on_past_a_touch_its_turn_moves_out_of():
+    # The physics controller asks the touch's point and normal (pybullet's closest point): a
+    # distal touch that the distal's own turn moves out of trips the clutch (the proximal
+    # stops) but leaves the distal closing; one it presses stops both (the planner's rule).
+    from graspqm.kinematics import fk, joint_jacobian
+
+    hand = load_hand(REPO / "config/hands/barrett/hand.yaml")
+    q = hand.q_from_a(hand.open_dofs())
+    prox, dist = hand.joint_index("bh_j12"), hand.joint_index("bh_j13")
+    F = fk(hand, q[None])["bh_f1_dist"][0]
+    point = F[:3, 3] + F[:3, :3] @ np.array([0.03, 0.0, 0.0])
+    v = joint_jacobian(hand, q[None], "bh_f1_dist", point[None])[0][:, dist]
+    zero = np.zeros(hand.n_q)
+    for normal, distal_goes_on in ((-v, True), (v, False)):
+        ctl = make_controller(hand, np.asarray(hand.efforts))
+        ctl.start(q)
+        t1 = ctl.update(q, zero, {}, 0.1).copy()
+        t2 = ctl.update(t1, zero, {"bh_f1_dist": 0.0004}, 0.1, lambda ln: (point, normal)).copy()
+        assert t2[prox] == pytest.approx(t1[prox])
+        assert bool(t2[dist] > t1[dist] + 1e-6) is distal_goes_on
+    # the closest point comes from pybullet in the world frame; World.touch_point turns it into the palm frame
+
+
+def test_touch_point_is_the_closest_point_in_the_palm_frame_with_the_normal_into_the_object(box, jaw):
+    # The jaw pointing down over the box, tilted 30 deg about world y: each pad's closest point,
+    # taken back to the world, is pybullet's, and the normal points from the pad into the box.
+    with World(box, jaw, Protocol(), ["light"]) as w:
+        rest = w.rest(0, "light")
+        w.start_trial(rest, "light", 0.5)
+        orn = tuple((Rotation.from_euler("y", 0.5) * Rotation.from_euler("x", np.pi)).as_quat())
+        centre = np.asarray(rest.com_pos)
+        w.set_hand_pose(tuple(centre + [0.0, 0.0, SIDE / 2 + 0.045]), orn, reset=True)
+        w.reset_joints(np.array([0.04, 0.04]))
+        near = w.link_distances(0.2)
+        assert near
+        pos, porn = w.palm_pose()
+        R = Rotation.from_quat(porn).as_matrix()
+        for ln in near:
+            point, normal = w.touch_point(ln)
+            pt = w._nearest[ln]
+            np.testing.assert_allclose(R @ point + pos, pt[5], atol=1e-7)
+            np.testing.assert_allclose(R @ normal, -np.asarray(pt[7]), atol=1e-7)
+            # from the pad's point along the normal lies the object's point
+            np.testing.assert_allclose(pt[5] + near[ln] * (R @ normal), pt[6], atol=1e-6)
+        assert w.touch_point("no_such_link") is None
