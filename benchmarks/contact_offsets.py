@@ -140,18 +140,19 @@ def margin_table(pairs: list[tuple[str, pd.DataFrame, pd.DataFrame]]) -> pd.Data
 
 def missing_links(cands: pd.DataFrame, execs: pd.DataFrame) -> pd.DataFrame:
     """Per nominal non-excluded execution: its family, whether a planned link does not touch at the
-    lift (``missing``), how many links touch, the object's shift and whether it held."""
-    plan = cands.set_index("grasp_id")
-    e = execs[execs["nominal"] & (execs["outcome"] != "excluded")]
-    rows = []
-    for r in e.itertuples():
-        c = plan.loc[r.grasp_id]
-        touching = set(r.realised_links)
-        rows.append({"family": c["family"], "missing": any(ln not in touching for ln in c["contact_links"]),
-                     "planned_links": len(c["contact_links"]), "touching_links": len(touching),
-                     "closing_shift_mm": float(r.closing_shift_mm), "stable": r.outcome == "stable"})
-    return pd.DataFrame(rows, columns=["family", "missing", "planned_links", "touching_links", "closing_shift_mm",
-                                       "stable"])
+    lift (``missing``: :func:`graspqm.realised.compare_to_plan`'s ``missing_links`` > 0), how many
+    links touch, the object's shift and whether it held."""
+    e = execs[execs["nominal"] & (execs["outcome"] != "excluded")].reset_index(drop=True)
+    cmp = compare_to_plan(e, cands)
+    planned = cands.set_index("grasp_id")
+    return pd.DataFrame({"family": planned.loc[e["grasp_id"], "family"].to_numpy(),
+                         "missing": (cmp["missing_links"] > 0).to_numpy(),
+                         "planned_links": [len(planned.at[g, "contact_links"]) for g in e["grasp_id"]],
+                         "touching_links": [len(set(x)) for x in e["realised_links"]],
+                         "closing_shift_mm": e["closing_shift_mm"].to_numpy(float),
+                         "stable": (e["outcome"] == "stable").to_numpy()},
+                        columns=["family", "missing", "planned_links", "touching_links", "closing_shift_mm",
+                                 "stable"])
 
 
 def missing_table(per_hand: dict[str, list[pd.DataFrame]]) -> pd.DataFrame:

@@ -65,10 +65,12 @@ def test_moving_the_realised_points_back_by_the_margin_puts_them_on_the_plan():
 
 def test_missing_links_are_counted_per_family_on_nominal_voting_executions():
     cands = pd.DataFrame({"grasp_id": ["p", "q"], "family": ["precision", "power"],
-                          "contact_links": [["a", "b"], ["palm", "a", "b"]]})
-    execs = pd.DataFrame({"grasp_id": ["p", "p", "q", "q"], "nominal": [True, True, True, False],
+                          "contact_links": [["a", "b"], ["palm", "a", "b"]],
+                          "contact_points": [[[0.0, 0, 0], [1.0, 0, 0]], [[0.0, 0, 0], [0.0, 1, 0], [0.0, 0, 1]]]})
+    execs = pd.DataFrame({"grasp_id": ["p", "p", "q", "q"], "trial": [0, 1, 0, 1], "nominal": [True, True, True, False],
                           "outcome": ["unstable", "excluded", "stable", "stable"],
                           "realised_links": [["a"], [], ["palm", "a", "b"], ["a"]],
+                          "realised_points": [[[0.0, 0, 0]], [], [[0.0, 0, 0], [0.0, 1, 0], [0.0, 0, 1]], [[0.0, 0, 0]]],
                           "closing_shift_mm": [0.5, 0.0, 1.0, 9.0]})
     d = co.missing_links(cands, execs)
     assert d[["family", "missing", "touching_links", "stable"]].values.tolist() == [["precision", True, 1, False],
