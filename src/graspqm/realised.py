@@ -154,31 +154,35 @@ def realised_metrics(executions: pd.DataFrame, candidates: pd.DataFrame, propert
 
 
 def plan_vs_execution(realised: pd.DataFrame, planned_metrics: pd.DataFrame) -> pd.DataFrame:
-    """Per hand: how far the physics followed the plan over the nominal executions.
+    """Per hand, and per hand and grasp family: how far the physics followed the plan over the
+    nominal executions.
 
     Parameters
     ----------
     realised : DataFrame
-        ``metrics_realised`` rows of every pair, with a ``hand`` column.
+        ``metrics_realised`` rows of every pair, with a ``hand`` column (and ``family``, for
+        the rows per family).
     planned_metrics : DataFrame
         The planned ``metrics`` rows (``grasp_id``, ``force_closure``) of the same pairs.
 
     Returns
     -------
     DataFrame
-        One row per hand: nominal executions, the share with no hand link touching at the
-        lift (all, and among plans in force closure), the share whose realised contacts
-        follow the plan (same links, within :data:`MATCH_TOL`), why the others do not (a
-        planned link not touching; an unplanned link touching; the share of planned
-        contacts on touching links within :data:`MATCH_TOL`), the median and 90th
-        percentile of ``closing_shift_mm``, and the stable share.
+        One row per hand (``family`` "all"), then one per hand and family: nominal
+        executions, the share with no hand link touching at the lift (all, and among plans in
+        force closure), the share whose realised contacts follow the plan (same links, within
+        :data:`MATCH_TOL`), why the others do not (a planned link not touching; an unplanned
+        link touching; the planned links alone, a contact farther than :data:`MATCH_TOL`; the
+        share of planned contacts on touching links within :data:`MATCH_TOL`), the median and
+        90th percentile of ``closing_shift_mm``, and the stable share.
     """
     fc = planned_metrics.set_index("grasp_id")["force_closure"]
-    rows = []
-    for hand, g in realised.groupby("hand", sort=True):
+
+    def row(hand, family, g):
         plan_fc = g["grasp_id"].map(fc).fillna(False).astype(bool)
-        rows.append({
+        return {
             "hand": hand,
+            "family": family,
             "nominal executions": len(g),
             "no contact at lift": float((g["contacts_at_lift"] == 0).mean()),
             "no contact at lift (force-closure plans)": float((g.loc[plan_fc, "contacts_at_lift"] == 0).mean())
@@ -187,12 +191,19 @@ def plan_vs_execution(realised: pd.DataFrame, planned_metrics: pd.DataFrame) -> 
             "follow the plan (5 mm)": float(g["follows_plan"].mean()),
             "a planned link not touching": float((g["missing_links"] > 0).mean()),
             "an unplanned link touching": float((g["extra_links"] > 0).mean()),
+            "same links, a contact over 5 mm": float((g["same_links"] & ~g["follows_plan"].astype(bool)).mean()),
             "planned contacts within 5 mm": float(g["contacts_within_tol"].sum() / g["contacts_compared"].sum())
             if g["contacts_compared"].sum() else float("nan"),
             "closing shift median (mm)": float(g["closing_shift_mm"].median()),
             "closing shift p90 (mm)": float(g["closing_shift_mm"].quantile(0.9)),
             "stable": float((g["outcome"] == "stable").mean()),
-        })
+        }
+
+    rows = []
+    for hand, g in realised.groupby("hand", sort=True):
+        rows.append(row(hand, "all", g))
+        if "family" in g.columns:
+            rows += [row(hand, fam, gf) for fam, gf in g.groupby("family", sort=True)]
     return pd.DataFrame(rows)
 
 

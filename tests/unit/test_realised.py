@@ -124,6 +124,7 @@ def test_plan_vs_execution_and_auc_per_hand():
     planned = pd.DataFrame({"grasp_id": ["g0", "g1", "g2", "g3"], "force_closure": [True, True, False, True],
                             **{m: [0.1, 0.9, 0.8, 0.2] for m in SEVEN}})
     t = plan_vs_execution(real, planned).iloc[0]
+    assert t["family"] == "all"
     assert t["nominal executions"] == 4
     assert t["no contact at lift"] == pytest.approx(0.25)
     assert t["no contact at lift (force-closure plans)"] == pytest.approx(1 / 3)
@@ -132,6 +133,13 @@ def test_plan_vs_execution_and_auc_per_hand():
     assert t["an unplanned link touching"] == pytest.approx(0.25)
     assert t["planned contacts within 5 mm"] == pytest.approx(7 / 8)
     assert t["closing shift median (mm)"] == pytest.approx(2.5)
+    assert t["same links, a contact over 5 mm"] == pytest.approx(0.25)  # g2: its links, one contact 5 mm off
+    # per family: the hand's row, then one per family, each over its own executions
+    fam = plan_vs_execution(real.assign(family=["power", "precision", "precision", "power"]), planned)
+    assert fam["family"].tolist() == ["all", "power", "precision"]
+    assert fam["nominal executions"].tolist() == [4, 2, 2]
+    assert fam["follow the plan (5 mm)"].tolist() == pytest.approx([0.5, 1.0, 0.0])
+    assert fam["no contact at lift"].tolist() == pytest.approx([0.25, 0.0, 0.5])
     auc = metric_success_auc(real, planned)
     assert (auc["auc_realised"] == 1.0).all() and (auc["auc_planned"] == 0.0).all()
 
