@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from scipy.stats import binomtest
 from sklearn.metrics import roc_auc_score
 
 from .errors import InputError
@@ -245,7 +246,10 @@ def preshape_labels(datasets: pd.DataFrame, candidates: pd.DataFrame) -> pd.Data
     -------
     DataFrame
         ``hand``, ``preshape`` (a ``pre_*`` column of the candidates), ``value``
-        (degrees for angles), ``clusters``, ``robust``, ``fragile``, ``futile`` (shares).
+        (degrees for angles), ``clusters``, ``robust``, ``fragile``, ``futile`` (shares), and
+        ``futile_low95``, the Wilson 95 % lower bound of the Futile share
+        (``scipy.stats.binomtest``): a value with one cluster, all Futile, reads 1.0 but
+        bounds it only at 0.21, so only a high lower bound says the value itself fails.
     """
     _require(datasets, ("grasp_id", "hand", "category"), "datasets")
     clusters = datasets.drop_duplicates("grasp_id")[["grasp_id", "hand", "category"]]
@@ -261,9 +265,13 @@ def preshape_labels(datasets: pd.DataFrame, candidates: pd.DataFrame) -> pd.Data
             for v in np.unique(shown[np.isfinite(shown)]):
                 sel = g[shown == v]
                 share = sel["category"].value_counts(normalize=True)
+                futile = int((sel["category"] == "futile").sum())
+                low = binomtest(futile, len(sel)).proportion_ci(0.95, method="wilson").low
                 rows.append({"hand": hand, "preshape": col, "value": float(v), "clusters": len(sel),
-                             **{k: float(share.get(k, 0.0)) for k in ("robust", "fragile", "futile")}})
-    return pd.DataFrame(rows, columns=["hand", "preshape", "value", "clusters", "robust", "fragile", "futile"])
+                             **{k: float(share.get(k, 0.0)) for k in ("robust", "fragile", "futile")},
+                             "futile_low95": float(low)})
+    return pd.DataFrame(rows, columns=["hand", "preshape", "value", "clusters", "robust", "fragile", "futile",
+                                       "futile_low95"])
 
 
 def antipodal_angle(points, normals, n: int) -> float:

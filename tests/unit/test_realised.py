@@ -160,6 +160,9 @@ def test_preshape_labels_count_each_cluster_once_per_value():
     t = preshape_labels(ds, cands).set_index(["preshape", "value"])
     assert t.loc[("pre_aperture", 0.3), "clusters"] == 2 and t.loc[("pre_aperture", 0.3), "futile"] == 1.0
     assert t.loc[("pre_spread", 0.0), "robust"] == 1.0
+    # Wilson's 95 % interval, by hand: z = 1.96, k = n = 2 -> n / (n + z^2) = 2 / 5.8416
+    assert t.loc[("pre_aperture", 0.3), "futile_low95"] == pytest.approx(2 / (2 + 1.959964 ** 2), rel=1e-5)
+    assert t.loc[("pre_aperture", 0.0), "futile_low95"] == 0.0  # no Futile cluster
 
 
 def test_the_family_table_counts_palm_side_and_palm_link_contacts_per_hand():
