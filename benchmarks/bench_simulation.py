@@ -25,7 +25,7 @@ early exit changes 0 outcomes and 0 failure modes.
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_simulation.py [--set study|real] [--candidates 30] [--study results]
+    .venv/bin/python benchmarks/bench_simulation.py [--set study|real] [--candidates 30] [--study results] [--runs default ...]
 """
 
 from __future__ import annotations
@@ -174,7 +174,8 @@ def run(args) -> str:
         cands = candidates_for(config, hand, obj, hand_name, args.candidates, seed)
         variants = list((config["hands"].get(hand_name, {}).get("objects", {}) or {}).get(obj_name)
                         or list(config["objects"][obj_name]["variants"]))[:2]
-        for run_name, (overrides, shift) in RUNS.items():
+        for run_name in args.runs:
+            overrides, shift = RUNS[run_name]
             c = cands.copy()
             c["px"] = c["px"] + shift
             df, cpu, wall, phases = profile_shard(c, obj, hand, variants, {**protocol, **overrides}, perturbations, seed)
@@ -214,8 +215,12 @@ def run(args) -> str:
             rows["same_final_outcome"] += int((both["final_outcome_a"] == both["final_outcome_b"]).sum())
         return rows
 
-    agr = pd.DataFrame([agreement("default", "no early exit"), agreement("default", "approach stepped"),
-                        agreement("approach stepped", "approach stepped, moved 1 um")])
+    compared = [(a, b) for a, b in (("default", "no early exit"), ("default", "approach stepped"),
+                                    ("approach stepped", "approach stepped, moved 1 um"))
+                if a in args.runs and b in args.runs]
+    agr = pd.DataFrame([agreement(a, b) for a, b in compared],
+                       columns=["compared", "both_ran", "only_in_one", "same_outcome", "same_failure_mode",
+                                "same_final_outcome"])
     agr["outcome_flips"] = agr["both_ran"] - agr["same_outcome"]
     ph = pd.DataFrame(phase_rows)
     prof = ph.groupby("phase", sort=False)[["steps", "seconds"]].sum().reset_index()
@@ -318,7 +323,12 @@ def main():
     ap.add_argument("--workdir", default=str(REPO / "benchmarks/.work"), help="prepared objects are kept here")
     ap.add_argument("--study", default=None, help="a finished study's results/ folder: job-level overhead of its shards")
     ap.add_argument("--out", default=None, help="default benchmarks/results/simulation[_real].md")
-    print(run(ap.parse_args()))
+    ap.add_argument("--runs", nargs="+", choices=list(RUNS), default=list(RUNS),
+                    help="which runs (default all; 'default' alone times the protocol as configured, no agreements)")
+    args = ap.parse_args()
+    if "default" not in args.runs:
+        ap.error("--runs must include 'default' (the phase profile and the labels come from it)")
+    print(run(args))
 
 
 if __name__ == "__main__":
