@@ -18,14 +18,26 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+import trimesh
+from scipy.spatial import ConvexHull, cKDTree
+from scipy.spatial.transform import Rotation
 from scipy.stats import binomtest
 from sklearn.metrics import roc_auc_score
 
 from .errors import InputError
+from .kinematics import fk
 from .metrics import SEVEN, candidate_metrics
 
 #: Realised contacts this close (m) to the planned ones, on the same links, follow the plan.
 MATCH_TOL = 0.005
+
+#: The planned contact *patch* of a link: the object's surface points within this distance (m)
+#: of the link at the planned posture (the planner's ``contact_tol``, docs/candidates.md
+#: "Contacts"), sampled about every :data:`PATCH_SPACING` m. A flat link on a flat face touches
+#: a patch, of which the planner records one point; the physics records the force-weighted
+#: middle of what touches, which can lie far from that point and inside the patch.
+PATCH_TOL = 0.001
+PATCH_SPACING = 0.002
 
 _PLAN = ("grasp_id", "contact_links", "contact_points")
 _REALISED = ("grasp_id", "trial", "nominal", "outcome", "realised_links", "realised_points")
@@ -37,7 +49,58 @@ def _require(df: pd.DataFrame, cols, what: str) -> None:
         raise InputError(what, f"missing column(s) {missing}", key="columns")
 
 
-def compare_to_plan(executions: pd.DataFrame, candidates: pd.DataFrame, tol: float = MATCH_TOL) -> pd.DataFrame:
+def planned_patches(candidates: pd.DataFrame, mesh: trimesh.Trimesh, hand, tol: float = PATCH_TOL,
+                    spacing: float = PATCH_SPACING, reach: float = 0.05) -> dict:
+    """Each planned contact's patch: the object's surface points within ``tol`` of its link.
+
+    The object's surface is sampled about every ``spacing`` m (``trimesh.sample.sample_surface``,
+    seed 0); for each planned contact, the samples within ``reach`` of the planned point are
+    taken into the link's frame at the planned palm pose and joint values (``q_final``) and kept
+    where they lie within ``tol`` of every face plane of the convex hull of the link's collision
+    mesh (``HandModel.link_meshes``; ``scipy.spatial.ConvexHull`` equations): inside the hull or
+    within ``tol`` of it (up to ``tol`` x sqrt(3) beyond a corner). The planned point is always
+    in its patch.
+
+    Returns
+    -------
+    dict
+        ``grasp_id`` -> list, per planned contact (``contact_links`` order), of (k, 3) points
+        in the object frame.
+    """
+    _require(candidates, (*_PLAN, "q_final", "px", "py", "pz", "qx", "qy", "qz", "qw"), "candidates")
+    out: dict = {}
+    if len(candidates) == 0:
+        return out
+    count = max(1000, int(np.ceil(float(mesh.area) / spacing ** 2)))
+    samples = np.asarray(trimesh.sample.sample_surface(mesh, count, seed=0)[0], dtype=float)
+    tree = cKDTree(samples)
+    q = np.array([np.asarray(x, dtype=float) for x in candidates["q_final"]])
+    frames = fk(hand, q)
+    R_op = Rotation.from_quat(candidates[["qx", "qy", "qz", "qw"]].to_numpy(float)).as_matrix()  # palm -> object
+    t_op = candidates[["px", "py", "pz"]].to_numpy(float)
+    planes: dict = {}
+    for i, (gid, links, pts) in enumerate(candidates[list(_PLAN)].itertuples(index=False)):
+        pts = np.asarray(pts, dtype=float).reshape(-1, 3)
+        patches = []
+        for ln, p in zip(links, pts):
+            if ln not in planes:
+                lm = hand.link_meshes(ln) if ln in frames else None
+                planes[ln] = ConvexHull(np.asarray(lm.vertices, dtype=float)).equations if lm is not None else None
+            eq = planes[ln]
+            near = samples[tree.query_ball_point(p, reach)] if eq is not None else np.zeros((0, 3))
+            if len(near):
+                F = frames[ln][i]  # link -> palm
+                R = R_op[i] @ F[:3, :3]  # link -> object
+                x = R_op[i] @ F[:3, 3] + t_op[i]
+                in_link = (near - x) @ R  # object -> link frame
+                near = near[(in_link @ eq[:, :3].T + eq[:, 3]).max(axis=1) <= tol]
+            patches.append(np.vstack([p[None], near]))
+        out[gid] = patches
+    return out
+
+
+def compare_to_plan(executions: pd.DataFrame, candidates: pd.DataFrame, tol: float = MATCH_TOL,
+                    patches: dict | None = None) -> pd.DataFrame:
     """Per execution: do the realised contacts follow the plan?
 
     Parameters
@@ -48,6 +111,9 @@ def compare_to_plan(executions: pd.DataFrame, candidates: pd.DataFrame, tol: flo
         Their candidates (``contact_links``, ``contact_points``).
     tol : float
         m.
+    patches : dict, optional
+        :func:`planned_patches` of the candidates: adds the same comparison against each
+        planned contact's patch instead of its point.
 
     Returns
     -------
@@ -58,7 +124,10 @@ def compare_to_plan(executions: pd.DataFrame, candidates: pd.DataFrame, tol: flo
         ``follows_plan`` (same links, every offset within ``tol``), and what makes a grasp
         not follow it: ``missing_links`` (planned links not touching), ``extra_links``
         (touching links the plan did not have), ``contacts_compared`` (planned contacts
-        whose link touches) and ``contacts_within_tol`` (of those, within ``tol``).
+        whose link touches) and ``contacts_within_tol`` (of those, within ``tol``). With
+        ``patches``, also ``max_patch_offset_mm``, ``follows_plan_patch`` and
+        ``contacts_within_tol_patch``: the same with each offset measured from the realised
+        point to the nearest point of the planned patch.
     """
     _require(executions, _REALISED, "executions")
     _require(candidates, _PLAN, "candidates")
@@ -79,15 +148,25 @@ def compare_to_plan(executions: pd.DataFrame, candidates: pd.DataFrame, tol: flo
                 offsets.append(np.nan)
         worst = float(np.max(offsets)) if offsets and not np.isnan(offsets).any() else np.nan
         compared = [d for d in offsets if not np.isnan(d)]
-        rows.append((gid, int(trial), same, 1000.0 * worst, bool(same and worst <= tol),
-                     len(set(p_links) - set(r_links)), len(set(r_links) - set(p_links)), len(compared),
-                     sum(d <= tol for d in compared)))
-    return pd.DataFrame(rows, columns=["grasp_id", "trial", *COMPARE_COLUMNS])
+        row = (gid, int(trial), same, 1000.0 * worst, bool(same and worst <= tol),
+               len(set(p_links) - set(r_links)), len(set(r_links) - set(p_links)), len(compared),
+               sum(d <= tol for d in compared))
+        if patches is not None:
+            pa = patches.get(gid, [])
+            po = [float(np.min(np.linalg.norm(patch - r_pts[r_links.index(ln)], axis=1))) if ln in r_links else np.nan
+                  for ln, patch in zip(p_links, pa)]
+            pw = float(np.max(po)) if po and not np.isnan(po).any() else np.nan
+            row += (1000.0 * pw, bool(same and pw <= tol), sum(d <= tol for d in po if not np.isnan(d)))
+        rows.append(row)
+    cols = ["grasp_id", "trial", *COMPARE_COLUMNS] + (list(PATCH_COLUMNS) if patches is not None else [])
+    return pd.DataFrame(rows, columns=cols)
 
 
 #: What :func:`compare_to_plan` adds per execution.
 COMPARE_COLUMNS = ("same_links", "max_offset_mm", "follows_plan", "missing_links", "extra_links",
                    "contacts_compared", "contacts_within_tol")
+#: And with the planned patches.
+PATCH_COLUMNS = ("max_patch_offset_mm", "follows_plan_patch", "contacts_within_tol_patch")
 
 
 def realised_candidates(executions: pd.DataFrame, candidates: pd.DataFrame) -> pd.DataFrame:
@@ -127,22 +206,28 @@ REALISED_COLUMNS = ("grasp_id", "trial", "stable_pose", "weight_variant", "outco
                     "contacts_at_lift", *COMPARE_COLUMNS)
 
 
-def realised_metrics(executions: pd.DataFrame, candidates: pd.DataFrame, properties, hand, **metric_params
-                     ) -> pd.DataFrame:
+def realised_metrics(executions: pd.DataFrame, candidates: pd.DataFrame, properties, hand, mesh=None,
+                     **metric_params) -> pd.DataFrame:
     """The seven metrics (and extras) of every nominal execution's realised grasp.
 
-    One row per nominal, non-excluded execution: :data:`REALISED_COLUMNS`, then the
-    columns of :func:`graspqm.metrics.candidate_metrics` computed on the realised
-    contacts and posture (:func:`realised_candidates`).
+    One row per nominal, non-excluded execution: :data:`REALISED_COLUMNS` (and, with the
+    object's ``mesh``, :data:`PATCH_COLUMNS`: the comparison with the planned patches,
+    :func:`planned_patches`), then the columns of :func:`graspqm.metrics.candidate_metrics`
+    computed on the realised contacts and posture (:func:`realised_candidates`).
     """
     real = realised_candidates(executions, candidates)
     if len(real) == 0:
         m = candidate_metrics(real, properties, hand, **metric_params)
+        names = REALISED_COLUMNS + (PATCH_COLUMNS if mesh is not None else ())
         cols = {c: pd.Series(dtype=object if c in ("grasp_id", "weight_variant", "outcome") else float)
-                for c in REALISED_COLUMNS}
+                for c in names}
         return pd.concat([pd.DataFrame(cols), m.drop(columns=["grasp_id"])], axis=1)
     m = candidate_metrics(real, properties, hand, **metric_params)
-    cmp = compare_to_plan(executions.merge(real[["grasp_id", "trial"]], on=["grasp_id", "trial"]), candidates)
+    patches = None
+    if mesh is not None:
+        patches = planned_patches(candidates[candidates["grasp_id"].isin(set(real["grasp_id"]))], mesh, hand)
+    cmp = compare_to_plan(executions.merge(real[["grasp_id", "trial"]], on=["grasp_id", "trial"]), candidates,
+                          patches=patches)
     ex = executions.set_index(["grasp_id", "trial"])
     out = real[["grasp_id", "trial", "stable_pose", "weight_variant", "outcome"]].copy()
     key = list(zip(out["grasp_id"], out["trial"]))
@@ -174,8 +259,9 @@ def plan_vs_execution(realised: pd.DataFrame, planned_metrics: pd.DataFrame) -> 
         force closure), the share whose realised contacts follow the plan (same links, within
         :data:`MATCH_TOL`), why the others do not (a planned link not touching; an unplanned
         link touching; the planned links alone, a contact farther than :data:`MATCH_TOL`; the
-        share of planned contacts on touching links within :data:`MATCH_TOL`), the median and
-        90th percentile of ``closing_shift_mm``, and the stable share.
+        share of planned contacts on touching links within :data:`MATCH_TOL`; the last two also
+        of the planned patch where ``realised`` has :data:`PATCH_COLUMNS`), the median and 90th
+        percentile of ``closing_shift_mm``, and the stable share.
     """
     fc = planned_metrics.set_index("grasp_id")["force_closure"]
 
@@ -195,6 +281,11 @@ def plan_vs_execution(realised: pd.DataFrame, planned_metrics: pd.DataFrame) -> 
             "same links, a contact over 5 mm": float((g["same_links"] & ~g["follows_plan"].astype(bool)).mean()),
             "planned contacts within 5 mm": float(g["contacts_within_tol"].sum() / g["contacts_compared"].sum())
             if g["contacts_compared"].sum() else float("nan"),
+            **({"follow the plan (5 mm of the patch)": float(g["follows_plan_patch"].mean()),
+                "planned contacts within 5 mm of the patch":
+                    float(g["contacts_within_tol_patch"].sum() / g["contacts_compared"].sum())
+                    if g["contacts_compared"].sum() else float("nan")}
+               if "follows_plan_patch" in g.columns else {}),
             "closing shift median (mm)": float(g["closing_shift_mm"].median()),
             "closing shift p90 (mm)": float(g["closing_shift_mm"].quantile(0.9)),
             "stable": float((g["outcome"] == "stable").mean()),

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -182,3 +183,38 @@ def test_the_family_table_counts_palm_side_and_palm_link_contacts_per_hand():
     assert t.loc[("g", "power"), "palm_contact"] == 1.0 and t.loc[("g", "power"), "palm_link_contact"] == 1.0
     assert (t["within_30deg_of_antipodal"] == 1.0).all() and (t["success_rate"] == 0.5).all()
     assert (t["fragile_share"] == 1.0).all()
+
+
+def test_a_realised_contact_inside_the_planned_patch_follows_it_and_one_beyond_its_edge_does_not():
+    # The jaw's pads (x 20-30 mm, y +-10 mm, z 0-54 mm at an opening of 20 mm a side) lie flat on
+    # a box's faces x = +-20 mm: each pad's planned patch is the 20 x 49 mm of face under it.
+    import trimesh
+
+    from graspqm.hands import load_hand
+    from graspqm.realised import PATCH_COLUMNS, planned_patches
+
+    hand = load_hand(Path(__file__).resolve().parents[2] / "config/hands/parallel_jaw/hand.yaml")
+    box = trimesh.creation.box(extents=(0.04, 0.10, 0.085))
+    box.apply_translation((0.0, 0.0, 0.0475))
+    planned = [[0.02, 0.0, 0.03], [-0.02, 0.0, 0.03]]
+    cands = pd.DataFrame([dict(grasp_id="j:box:0", px=0.0, py=0.0, pz=0.0, qx=0.0, qy=0.0, qz=0.0, qw=1.0,
+                               q_final=[0.02, 0.02], contact_links=["pj_finger_right", "pj_finger_left"],
+                               contact_points=planned)])
+    patches = planned_patches(cands, box, hand)
+    right = patches["j:box:0"][0]
+    assert right[0] == pytest.approx(planned[0])  # the planned point first
+    assert np.abs(right[:, 0] - 0.02).max() < 1e-9  # all on the face the pad lies on
+    assert right[:, 1].min() > -0.0115 and right[:, 1].max() < 0.0115  # under the pad (1 mm of tolerance)
+    assert right[:, 2].min() > 0.0045 and right[:, 2].max() < 0.0555
+    assert len(right) > 50  # sampled every ~2 mm: the 20 x 49 mm face holds ~250 samples
+    inside, beyond = [0.02, 0.009, 0.05], [0.02, 0.025, 0.03]  # 21.9 mm from the planned point; 15 mm beyond the pad
+    execs = pd.DataFrame({"grasp_id": ["j:box:0"] * 2, "trial": [0, 1], "nominal": True, "outcome": "stable",
+                          "realised_links": [["pj_finger_right", "pj_finger_left"]] * 2,
+                          "realised_points": [[inside, planned[1]], [beyond, planned[1]]]})
+    r = compare_to_plan(execs, cands, patches=patches)
+    assert set(PATCH_COLUMNS) <= set(r.columns)
+    assert r["follows_plan"].tolist() == [False, False]  # both right contacts over 5 mm from the point
+    assert r["follows_plan_patch"].tolist() == [True, False]
+    assert r["max_patch_offset_mm"].iloc[0] < 2.5  # the nearest sample of a ~2 mm grid
+    assert r["max_patch_offset_mm"].iloc[1] == pytest.approx(15.0, abs=1.5)  # to the edge samples (y <= 11 mm)
+    assert r["contacts_within_tol_patch"].tolist() == [2, 1]

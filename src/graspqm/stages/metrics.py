@@ -77,12 +77,14 @@ def run_compute_realised_metrics(executions_path, candidates_path, object_files,
     t0 = time.perf_counter()
     executions = read_parquet(executions_path)
     candidates = read_parquet(candidates_path)
-    df = realised_metrics(executions, candidates, load_object(object_files).properties, load_hand(sidecar),
+    obj = load_object(object_files)
+    df = realised_metrics(executions, candidates, obj.properties, load_hand(sidecar), mesh=obj.mesh,
                           **dict(params or {}))
     n_nominal = int((executions["nominal"] & (executions["outcome"] != "excluded")).sum())
     log.info("%d nominal non-excluded executions -> %d realised grasps in %.2f s; %d follow the plan within "
-             "%.0f mm, median closing shift %.1f mm", n_nominal, len(df), time.perf_counter() - t0,
-             int(df["follows_plan"].sum()) if len(df) else 0, 1000 * MATCH_TOL,
+             "%.0f mm (%d of the planned patch), median closing shift %.1f mm", n_nominal, len(df),
+             time.perf_counter() - t0, int(df["follows_plan"].sum()) if len(df) else 0, 1000 * MATCH_TOL,
+             int(df["follows_plan_patch"].sum()) if len(df) else 0,
              float(df["closing_shift_mm"].median()) if len(df) else float("nan"))
     write_parquet(df, out_path)
     return df
