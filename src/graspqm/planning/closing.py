@@ -496,7 +496,6 @@ class ClosingStrategy:
                 continue
             geo.set_transform(F)
             prox = collider.distance(geo, coarse=True)
-            known = False
             if prox.colliding:
                 key = (c, f)
                 if key in saved:
@@ -511,19 +510,17 @@ class ClosingStrategy:
                 if prox.distance > 0 and np.all(np.isfinite(prox.link_point)):
                     n = (prox.point - prox.link_point) / prox.distance
                     normal_speed[k] = n @ self._point_velocity(ch, now.movers[k], prox.link_point, frames, r)
-                    known = True
                     if prox.distance <= self.tol:
                         near.insert(0, (prox.link_point, n))
             elif prox.distance <= self.tol and prox.distance > 0 and np.all(np.isfinite(prox.link_point)):
-                known = True  # the table is nearer, the object within tol too: both resist
+                # the table is nearer, the object within tol too: both resist
                 near.append((prox.link_point, (prox.point - prox.link_point) / prox.distance))
             if dist[k] <= self.tol:
                 touched[c, offsets[f] + k] = True
                 if table_h <= self.tol:
                     on_table[c] = True
                 # a touch with no measured normal (a sliver of overlap) stops every joint moving the link
-                act, now = self._touch(ch, f, k, act, near if (known or table_h <= self.tol) else None,
-                                       frames, r, normal_speed)
+                act, now = self._touch(ch, f, k, act, near or None, frames, r, normal_speed)
         saved.pop((c, f), None)
         if act.any():
             self._step(c, f, ch, q, act, dist, normal_speed, active, saved)

@@ -103,6 +103,7 @@ class World:
         self.n_steps = 0
         self.phase_steps: dict[str, int] = {}       # steps and their stepSimulation time per protocol
         self.phase_seconds: dict[str, float] = {}   # phase (``phase``), for the benchmark's profile
+        self._nearest: dict = {}  # link -> pybullet's closest point seen by the last link_distances
         c = self.client = p.connect(p.DIRECT)
         try:
             self._build()
@@ -385,7 +386,7 @@ class World:
     def touch_point(self, link: str):
         """The closest point of ``link`` to the object seen by the last :meth:`link_distances`
         and the normal into the object there, both in the palm frame; None if not seen."""
-        pt = getattr(self, "_nearest", {}).get(link)
+        pt = self._nearest.get(link)
         if pt is None:
             return None
         pos, orn = self.palm_pose()
