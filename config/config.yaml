@@ -102,6 +102,7 @@ thresholds:
 simulation:                 # graspqm.simulation; docs/simulation.md explains the protocol
   executions_per_shard: 4000  # target executions per shard (a cluster job of about 2 core-minutes): Barrett pairs 4 shards, SDH pairs 2
   protocol:
+    solver_iterations: 100  # converged; pybullet's default 50 lets Barrett grips slip (docs/simulation.md, "The world")
     lift_height: 0.15       # m, small/medium objects (paper)
     lift_height_large: 0.25 # m, large objects (paper)
     large_object_extent: 0.2  # m: an object whose largest extent exceeds this is large

@@ -237,6 +237,7 @@ properties:
           approach_speed (m/s), close_timeout (s), grip_scale, lift_height (m), lift_height_large (m),
           large_object_extent (m), hold_seconds (s), early_exit, ...
         properties:
+          solver_iterations: {type: integer, minimum: 1, default: 100, description: "pybullet solver iterations per step; 100 is converged (200 changes no outcome beyond chaos), pybullet's default 50 lets Barrett grips slip (docs/simulation.md, \"The world\")."}
           lift_height: {type: number, exclusiveMinimum: 0, default: 0.15, description: "Lift for small/medium objects, m (paper 15 cm)."}
           lift_height_large: {type: number, exclusiveMinimum: 0, default: 0.25, description: "Lift for large objects, m (paper 25 cm)."}
           large_object_extent: {type: number, exclusiveMinimum: 0, default: 0.2, description: "Largest extent above which an object is large, m."}

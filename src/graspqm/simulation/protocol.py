@@ -38,7 +38,7 @@ class Protocol:
     """
 
     time_step_hz: float = setting(240.0, positive=True)  # physics rate (1/s); pybullet's default 1/240 s step
-    solver_iterations: int = setting(50, positive=True)  # pybullet's default; < ~20 lets held objects slip (docs/simulation.md, "The world")
+    solver_iterations: int = setting(100, positive=True)  # converged: 50 under-resolves Barrett grips (docs/simulation.md, "The world")
     control_every: int = setting(4, positive=True)  # physics steps per controller/monitor update (60 Hz at 240 Hz)
     settle_seconds: float = 0.5         # object settling in each stable pose, once per shard
     rest_check_seconds: float = 0.05    # per trial, before the approach: the object must stay put
