@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -36,7 +35,8 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "benchmarks"))
 sys.path.insert(0, str(REPO / "src"))
 
-from bench_simulation import SETS, candidates_for, machine, markdown, prepare, profile_shard  # noqa: E402
+from bench_simulation import (SETS, candidates_for, git_commit, machine, markdown, prepare,  # noqa: E402
+                              profile_shard, write_results)
 from graspqm.hands import load_hand  # noqa: E402
 from graspqm.labels import label_clusters  # noqa: E402
 from graspqm.simulation import Protocol  # noqa: E402
@@ -98,10 +98,7 @@ def run(args) -> str:
     tot = rec.groupby("run", sort=False)[["physics", "stable", "cpu_s", "both_ran", "differ", "to_stable",
                                           "to_unstable"]].sum().reset_index()
     tot["physics_per_h_core"] = tot["physics"] / tot["cpu_s"] * 3600
-    commit = subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"], capture_output=True,
-                            text=True).stdout.strip()
-    dirty = subprocess.run(["git", "-C", str(REPO), "status", "--porcelain", "--untracked-files=no"],
-                           capture_output=True, text=True).stdout.strip()
+    commit, dirty = git_commit()
     lines = [
         "# Solver iterations: is the physics converged?",
         "",
@@ -133,10 +130,7 @@ def run(args) -> str:
         "",
     ]
     text = "\n".join(lines)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text)
-    rec.assign(commit=commit).to_csv(out.with_suffix(".csv"), index=False)
+    write_results(text, rec, commit, Path(args.out))
     return text
 
 

@@ -23,7 +23,6 @@ Usage::
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
 from pathlib import Path
 
@@ -35,17 +34,11 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "benchmarks"))
 sys.path.insert(0, str(REPO / "src"))
 
-from bench_simulation import machine, markdown  # noqa: E402
+from bench_simulation import git_commit, machine, markdown  # noqa: E402
 from graspqm.hands import load_hand  # noqa: E402
 from graspqm.objects import load_object  # noqa: E402
 from graspqm.simulation import Protocol, World  # noqa: E402
-
-
-def pose_matrix(pos, quat) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = Rotation.from_quat(quat).as_matrix()
-    T[:3, 3] = pos
-    return T
+from graspqm.transforms import pose_matrix  # noqa: E402
 
 
 def offsets(obj, hand, protocol: Protocol) -> list[dict]:
@@ -61,7 +54,7 @@ def offsets(obj, hand, protocol: Protocol) -> list[dict]:
             planned_up = T[:3, :3].T @ [0.0, 0.0, 1.0]  # table normal in the object frame
             for variant in props.variants:
                 rest = w.rest(sp.id, variant)
-                S = pose_matrix(rest.obj_pos, rest.obj_orn)
+                S = pose_matrix(Rotation.from_quat(rest.obj_orn).as_matrix(), np.asarray(rest.obj_pos))
                 z = lambda X: X @ S[:3, :3].T[:, 2] + S[2, 3]  # noqa: E731  (heights over the table, settled)
                 settled_up = S[:3, :3].T @ [0.0, 0.0, 1.0]
                 rows.append({"object": props.name, "stable_pose": sp.id, "variant": variant, "ok": rest.ok, "reason": rest.reason,
@@ -93,8 +86,7 @@ def main():
                                   table_offset_mm_max=("table_offset_mm", "max"),
                                   tilt_deg_max=("tilt_deg", "max"), parts_below_mm_max=("parts_below_mm", "max"),
                                   mesh_gap_mm_median=("mesh_gap_mm", "median")).reset_index()
-    commit = args.commit or subprocess.run(["git", "-C", str(REPO), "rev-parse", "--short", "HEAD"],
-                                           capture_output=True, text=True).stdout.strip()
+    commit = args.commit or git_commit()[0]
     text = "\n".join([
         "# The table in the plan and in the physics", "",
         f"`{' '.join(['.venv/bin/python', 'benchmarks/rest_offsets.py'] + sys.argv[1:])}` (objects of the study of "
