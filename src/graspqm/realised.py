@@ -389,8 +389,9 @@ def antipodal_angle(points, normals, n: int) -> float:
 def family_table(candidates: pd.DataFrame, datasets: pd.DataFrame, summaries: pd.DataFrame | None = None,
                  palms: dict | None = None) -> pd.DataFrame:
     """Per hand and grasp family: candidates, acceptance of the family's attempts, palm contact, contacts
-    within 30 degrees of antipodal, voting executions, success rate (stable over voting) and the shares
-    of Robust / Fragile / Futile clusters (docs/candidates.md, "Grasp families"); with the summaries,
+    within 30 degrees of antipodal, voting executions, success rate (stable over voting; also apart for
+    the candidates within and beyond 30 degrees of antipodal) and the shares of Robust / Fragile / Futile
+    clusters (docs/candidates.md, "Grasp families"); with the summaries,
     each family's acceptance and the objects it was retired on.
 
     ``palms``: hand -> ``(palm_link, palm_side_links)`` (the hand summary's ``palm_link`` and
@@ -417,6 +418,11 @@ def family_table(candidates: pd.DataFrame, datasets: pd.DataFrame, summaries: pd
     votes = ds[ds["binary"].isin(["stable", "unstable"])]
     out = out.join(votes.groupby(["hand", "family"]).agg(voting_executions=("binary", "size"),
                                                          success_rate=("binary", lambda b: (b == "stable").mean())))
+    # does the planned contacts' antipodality tell success apart within a family?
+    near = votes["grasp_id"].map(c.set_index("grasp_id")["antipodal30"]).astype(bool)
+    stable = votes["binary"] == "stable"
+    for name, sel in (("success_within_30deg", near), ("success_beyond_30deg", ~near)):
+        out = out.join(stable[sel].groupby([votes["hand"][sel], votes["family"][sel]]).mean().rename(name))
     clusters = ds.drop_duplicates(["grasp_id", "weight_variant"])
     shares = clusters.groupby(["hand", "family"])["category"].value_counts(normalize=True).unstack(fill_value=0.0)
     out = out.join(shares.reindex(columns=["robust", "fragile", "futile"], fill_value=0.0).add_suffix("_share"))

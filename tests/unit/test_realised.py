@@ -185,6 +185,23 @@ def test_the_family_table_counts_palm_side_and_palm_link_contacts_per_hand():
     assert (t["fragile_share"] == 1.0).all()
 
 
+def test_the_family_table_splits_success_by_the_planned_contacts_antipodality():
+    pts = np.array([[0.05, 0, 0], [-0.05, 0, 0]]).ravel().tolist()
+    flush = np.array([[-1.0, 0, 0], [1.0, 0, 0]]).ravel().tolist()  # inward, along the line: 0 deg
+    c60, s60 = np.cos(np.radians(60.0)), np.sin(np.radians(60.0))
+    leaning = np.array([[-c60, s60, 0], [1.0, 0, 0]]).ravel().tolist()  # one normal 60 deg off the line
+    cands = pd.DataFrame({"grasp_id": ["h:o:0", "h:o:1", "h:o:2"], "hand": "h", "family": "antipodal",
+                          "contact_links": [["f1", "f2"]] * 3, "contact_points": [pts] * 3,
+                          "contact_normals": [flush, flush, leaning], "n_contacts": [2] * 3})
+    ds = pd.DataFrame({"grasp_id": ["h:o:0"] * 2 + ["h:o:1"] * 2 + ["h:o:2"] * 3, "hand": "h",
+                       "weight_variant": "w", "category": "fragile",
+                       "binary": ["stable", "stable", "stable", "unstable", "unstable", "unstable", "stable"]})
+    t = family_table(cands, ds).set_index(["hand", "family"]).loc[("h", "antipodal")]
+    assert t["within_30deg_of_antipodal"] == pytest.approx(2 / 3)
+    assert t["success_rate"] == pytest.approx(4 / 7)
+    assert t["success_within_30deg"] == pytest.approx(3 / 4) and t["success_beyond_30deg"] == pytest.approx(1 / 3)
+
+
 def test_a_realised_contact_inside_the_planned_patch_follows_it_and_one_beyond_its_edge_does_not():
     # The jaw's pads (x 20-30 mm, y +-10 mm, z 0-54 mm at an opening of 20 mm a side) lie flat on
     # a box's faces x = +-20 mm: each pad's planned patch is the 20 x 49 mm of face under it.

@@ -325,7 +325,8 @@ def run_compare_plan_and_execution(realised_paths, metrics_paths, tables: dict, 
         fam.to_csv(tables["families_csv"], index=False)
         write_text("Grasp families per hand: candidates, acceptance of the family's attempts, palm contact (any "
                    "palm-side link; the palm link itself), "
-                   "contacts within 30 deg of antipodal, voting executions, success rate and cluster label shares "
+                   "contacts within 30 deg of antipodal, voting executions, success rate (all; candidates within and "
+                   "beyond 30 deg of antipodal) and cluster label shares "
                    "(docs/candidates.md, Grasp families)\n\n" + markdown_table(fam.round(3)) + "\n",
                    tables["families_md"])
         log.info("grasp families\n%s", fam.to_string())
