@@ -129,6 +129,9 @@ AccountingStorageType=accounting_storage/none
 JobCompType=jobcomp/none
 MpiDefault=none
 SchedulerType=sched/backfill
+# Start a submitted or freed-up job at once: the default lets slurmctld hold batch jobs up to
+# 3 s to schedule them together (batch_sched_delay); measured 0.2-3 s per job start here.
+SchedulerParameters=batch_sched_delay=0
 SelectType=select/cons_tres
 SelectTypeParameters=CR_CPU_Memory
 SlurmdParameters=config_overrides
