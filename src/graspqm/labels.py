@@ -25,7 +25,6 @@ from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
-from scipy.stats import norm
 
 from .errors import InputError
 from .metrics import SEVEN
@@ -52,6 +51,9 @@ def wilson_interval(k, n, confidence: float = 0.95) -> tuple[np.ndarray, np.ndar
     ``lower = (p + z^2/2n - z sqrt(p(1-p)/n + z^2/4n^2)) / (1 + z^2/n)``, z the
     two-sided normal quantile of ``confidence`` (8 of 8 at 95 %: 0.676 to 1).
     """
+    # scipy.stats costs about a second to import, and this module is read by the workflow's parse
+    from scipy.stats import norm
+
     k, n = np.asarray(k, dtype=float), np.asarray(n, dtype=float)
     z = float(norm.ppf(0.5 + confidence / 2.0))
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -19,7 +19,8 @@ import numpy as np
 import pandas as pd
 
 from .labels import CATEGORIES, build_dataset, counting_rule
-from .learning.models import DEFAULT_GRIDS, ExperimentSpec, InsufficientData, run_experiment
+from .learning.experiments import DEFAULT_GRIDS, ExperimentSpec
+from .learning.models import InsufficientData, run_experiment
 from .tables import markdown_table
 
 LOG = logging.getLogger(__name__)

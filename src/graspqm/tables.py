@@ -1,7 +1,7 @@
 """The paper's Tables I and II beside ours, and the beyond-the-paper summary.
 
 Every function takes the *results frame*: one row per experiment, as
-:func:`graspqm.learning.models.results_frame` (or :meth:`ExperimentResult.summary`) makes it,
+:func:`graspqm.learning.experiments.results_frame` (or :meth:`ExperimentResult.summary`) makes it,
 so the tables can be rebuilt from the gathered CSV/Parquet of the model-selection
 jobs without refitting anything.
 
@@ -23,7 +23,7 @@ import pandas as pd
 
 from .io import atomic_path, write_text
 from .labels import SEVEN
-from .learning.models import PAPER_CLASSIFIERS
+from .learning.experiments import PAPER_CLASSIFIERS
 
 #: Table I of the paper: metric -> (3-cat train mean, std, test, 2-class train mean, std, test).
 PAPER_TABLE1: dict[str, tuple[float, float, float, float, float, float]] = {

@@ -7,7 +7,7 @@ Layout
   :func:`init_store` creates the database and the experiment, once, from one
   workflow rule: parallel first-time creation of a SQLite store races.
 - One live parent run per experiment key (dataset, label scheme, feature set,
-  classifier, split: :attr:`graspqm.learning.models.ExperimentSpec.name`, tag ``graspqm.key``),
+  classifier, split: :attr:`graspqm.learning.experiments.ExperimentSpec.name`, tag ``graspqm.key``),
   named :func:`run_name` (``classifier · labels · features · split · dataset``), with
   params, metrics, tags, the training dataset (``mlflow.log_input``), artifacts
   (``cv_results.csv``, ``confusion_matrix.csv``/``.png``, and for
@@ -40,7 +40,7 @@ import pandas as pd
 
 from . import __version__
 from .errors import InputError
-from .learning.models import ExperimentResult, ExperimentSpec
+from .learning.experiments import ExperimentResult, ExperimentSpec
 
 log = logging.getLogger(__name__)
 

@@ -10,7 +10,8 @@ import pytest
 from mlflow.tracking import MlflowClient
 
 from graspqm.errors import InputError
-from graspqm.learning.models import ExperimentSpec, run_experiment
+from graspqm.learning.experiments import ExperimentSpec
+from graspqm.learning.models import run_experiment
 from graspqm.stages.models import select_and_log
 from graspqm.tracking import (
     LIVE_FILTER,

@@ -5,7 +5,7 @@ import math
 import re
 from pathlib import Path
 
-from graspqm.learning.models import group_specs, study_specs
+from graspqm.learning.experiments import group_specs, study_specs
 from graspqm.tables import CONFUSIONS
 from graspqm.tracking import tracking_uri
 

@@ -317,7 +317,7 @@ properties:
   models:
     type: object
     default: {}
-    description: Model selection (graspqm.learning.models.study_specs); docs/models.md explains the experiments.
+    description: Model selection (graspqm.learning.experiments.study_specs); docs/models.md explains the experiments.
     additionalProperties: false
     properties:
       table1_dataset: {type: ["string", "null"], default: null, description: "Dataset of Table I (default: barrett, the paper's Tombatossals)."}
@@ -347,11 +347,11 @@ properties:
       grids:
         type: object
         default: {}
-        description: Classifier -> {parameter -> list of values} (the classifier's own parameter names); missing ones use graspqm.learning.models.DEFAULT_GRIDS.
+        description: Classifier -> {parameter -> list of values} (the classifier's own parameter names); missing ones use graspqm.learning.experiments.DEFAULT_GRIDS.
       max_train_rows:
         type: ["object", "null"]
         default: null
-        description: Classifier -> training-row cap (seeded stratified subsample); null = graspqm.learning.models.DEFAULT_MAX_TRAIN_ROWS.
+        description: Classifier -> training-row cap (seeded stratified subsample); null = graspqm.learning.experiments.DEFAULT_MAX_TRAIN_ROWS.
 
   report:
     type: object

@@ -14,7 +14,8 @@ from pathlib import Path
 import pandas as pd
 
 from ..io import read_parquet, write_json, write_parquet
-from ..learning.models import ExperimentSpec, InsufficientData, run_experiment
+from ..learning.experiments import ExperimentSpec
+from ..learning.models import InsufficientData, run_experiment
 from ..tables import write_all_tables, write_confusions
 from ..tracking import RunContext, init_store, log_experiment, logged_model_uri, training_dataset
 
@@ -75,7 +76,7 @@ def select_and_log(dataset: pd.DataFrame, specs: Sequence[ExperimentSpec], conte
     dataset : DataFrame
         The dataset the specs name.
     specs : sequence of ExperimentSpec
-        Usually one job's: :func:`graspqm.learning.models.group_specs`.
+        Usually one job's: :func:`graspqm.learning.experiments.group_specs`.
     context : RunContext
     mlflow_dataset : mlflow.data.Dataset, optional
         ``dataset`` as :func:`graspqm.tracking.training_dataset` made it (made here when not given).

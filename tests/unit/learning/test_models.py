@@ -9,15 +9,8 @@ from sklearn.pipeline import Pipeline
 from sklearn.preprocessing import StandardScaler
 
 from graspqm.errors import InputError
-from graspqm.learning.models import (
-    LABEL_SCHEMES,
-    ExperimentSpec,
-    group_specs,
-    results_frame,
-    run_experiment,
-    select_labels,
-    study_specs,
-)
+from graspqm.learning.experiments import LABEL_SCHEMES, ExperimentSpec, group_specs, results_frame, study_specs
+from graspqm.learning.models import run_experiment, select_labels
 from graspqm.learning.splits import grouped_folds, grouped_split, random_split
 
 SMALL = {"knn": {"n_neighbors": [5, 25]}, "tree": {"max_depth": [3, 6]}, "logistic": {"C": [1.0]},
