@@ -4,25 +4,21 @@ cluster, by every job; pybullet's import is milliseconds)."""
 
 from __future__ import annotations
 
+import importlib.util
 import json
-import re
 import subprocess
 import sys
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[3]
-
-
-def _parse_time_modules() -> list[str]:
-    """The graspqm modules the Snakefile and the rule files import at their top level."""
-    mods = []
-    for f in [REPO / "Snakefile", *sorted((REPO / "workflow" / "rules").glob("*.smk"))]:
-        mods += re.findall(r"^(?:from|import) (graspqm[\w.]*)", f.read_text(), re.M)
-    return sorted(set(mods))
+# the same list benchmarks/bench_parse.py times
+_spec = importlib.util.spec_from_file_location("bench_parse", REPO / "benchmarks" / "bench_parse.py")
+bench_parse = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(bench_parse)
 
 
 def test_the_workflows_parse_imports_no_heavy_library():
-    mods = _parse_time_modules()
+    mods = bench_parse.parse_time_modules()
     assert "graspqm.learning.experiments" in mods and "graspqm.configcheck" in mods
     code = ("import json, sys\n" + "".join(f"import {m}\n" for m in mods)
             + "print(json.dumps(sorted(m for m in sys.modules if m.split('.')[0] in "
