@@ -33,7 +33,7 @@ sys.path.insert(0, str(REPO / "src"))
 sys.path.insert(0, str(REPO / "benchmarks"))
 
 from bench_simulation import write_results  # noqa: E402
-from graspqm.realised import antipodal_angle  # noqa: E402
+from graspqm.realised import within_antipodal  # noqa: E402
 from graspqm.tables import markdown_table  # noqa: E402
 
 
@@ -51,8 +51,7 @@ def classify(cands: pd.DataFrame, mu: float) -> pd.DataFrame:
     cone = math.degrees(math.atan(mu))
     return pd.DataFrame({
         "grasp_id": cands["grasp_id"].to_numpy(), "object": cands["object"].to_numpy(),
-        "cone": [antipodal_angle(p, nr, k) <= cone for p, nr, k in
-                 zip(cands["contact_points"], cands["contact_normals"], cands["n_contacts"])],
+        "cone": within_antipodal(cands, cone),
         "opposed": [opposition_angle(nr, k) <= 2 * cone for nr, k in
                     zip(cands["contact_normals"], cands["n_contacts"])]})
 

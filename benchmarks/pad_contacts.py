@@ -37,7 +37,7 @@ sys.path.insert(0, str(REPO / "benchmarks"))
 from bench_simulation import write_results  # noqa: E402
 from graspqm.hands import load_hand  # noqa: E402
 from graspqm.kinematics import fk  # noqa: E402
-from graspqm.realised import antipodal_angle  # noqa: E402
+from graspqm.realised import within_antipodal  # noqa: E402
 from graspqm.tables import markdown_table  # noqa: E402
 
 
@@ -74,8 +74,7 @@ def contact_rows(hand, cands: pd.DataFrame, tol: float) -> pd.DataFrame:
 
 
 def table(hand_name: str, cands: pd.DataFrame, contacts: pd.DataFrame) -> list[dict]:
-    w30 = pd.Series([antipodal_angle(p, n, k) <= 30.0 for p, n, k in
-                     zip(cands.contact_points, cands.contact_normals, cands.n_contacts)], index=cands.grasp_id)
+    w30 = pd.Series(within_antipodal(cands), index=cands.grasp_id)
     rim = contacts.groupby("grasp_id")["rim"].any().reindex(cands.grasp_id, fill_value=False)
     rows = []
     for fam, g in cands.groupby("family"):

@@ -386,6 +386,13 @@ def antipodal_angle(points, normals, n: int) -> float:
     return float(best) if np.isfinite(best) else float("nan")
 
 
+def within_antipodal(candidates: pd.DataFrame, deg: float = 30.0) -> np.ndarray:
+    """Per candidate: is its best-opposed contact pair within ``deg`` of antipodal (:func:`antipodal_angle`)?"""
+    return np.array([antipodal_angle(p, nr, k) <= deg for p, nr, k in
+                     zip(candidates["contact_points"], candidates["contact_normals"], candidates["n_contacts"])],
+                    dtype=bool)
+
+
 def family_table(candidates: pd.DataFrame, datasets: pd.DataFrame, summaries: pd.DataFrame | None = None,
                  palms: dict | None = None) -> pd.DataFrame:
     """Per hand and grasp family: candidates, acceptance of the family's attempts, palm contact, contacts
@@ -404,8 +411,7 @@ def family_table(candidates: pd.DataFrame, datasets: pd.DataFrame, summaries: pd
     side = [set(palms.get(h, ("palm", ("palm",)))[1]) for h in c["hand"]]
     c = c.assign(palm_side=[bool(s.intersection(links)) for s, links in zip(side, c["contact_links"])],
                  palm=[ln in list(links) for ln, links in zip(link, c["contact_links"])],
-                 antipodal30=[antipodal_angle(p, nr, k) <= 30.0 for p, nr, k in
-                              zip(c["contact_points"], c["contact_normals"], c["n_contacts"])])
+                 antipodal30=within_antipodal(c))
     out = c.groupby(["hand", "family"]).agg(candidates=("grasp_id", "size"), palm_contact=("palm_side", "mean"),
                                              palm_link_contact=("palm", "mean"),
                                              within_30deg_of_antipodal=("antipodal30", "mean"))
