@@ -18,7 +18,7 @@ differences from the configured run are the chaos a converged setting should sho
 
 Usage::
 
-    .venv/bin/python benchmarks/bench_solver.py [--iterations 50 100 200] [--candidates 15] [--out benchmarks/results/solver_iterations.md]
+    .venv/bin/python benchmarks/bench_solver.py [--iterations 50 100 200] [--multibody 100 200 --reference '200 multibody'] [--candidates 15] [--out benchmarks/results/solver_iterations.md]
 """
 
 from __future__ import annotations
@@ -63,8 +63,14 @@ def run(args) -> str:
     seed = int(config["seed"])
     configured = Protocol.from_dict(protocol).solver_iterations
     counts = sorted(set(args.iterations))
-    ref_n = counts[-1]
-    runs = [(str(n), n, 0.0) for n in counts] + [(f"{configured}, moved 1 um", configured, 1e-6)]
+    # (name, iterations, shift, protocol overrides): the object as configured, then as a one-link
+    # multibody (the physics before rigid_object), then the chaos run
+    runs = [(str(n), n, 0.0, {}) for n in counts]
+    runs += [(f"{n} multibody", n, 0.0, {"rigid_object": False}) for n in sorted(set(args.multibody))]
+    runs += [(f"{configured}, moved 1 um", configured, 1e-6, {})]
+    ref_name = args.reference or str(counts[-1])
+    if ref_name not in [r[0] for r in runs]:
+        raise SystemExit(f"--reference {ref_name!r} is not one of the runs {[r[0] for r in runs]}")
     records, label_rows = [], []
     for hand_name, obj_name in pairs:
         hand = load_hand(REPO / f"config/hands/{hand_name}/hand.yaml")
@@ -73,10 +79,10 @@ def run(args) -> str:
         variants = list((config["hands"].get(hand_name, {}).get("objects", {}) or {}).get(obj_name)
                         or list(config["objects"][obj_name]["variants"]))[:2]
         frames = {}
-        for name, n, shift in runs:
+        for name, n, shift, overrides in runs:
             c = cands.copy()
             c["px"] = c["px"] + shift
-            df, cpu, _, _ = profile_shard(c, obj, hand, variants, {**protocol, "solver_iterations": n},
+            df, cpu, _, _ = profile_shard(c, obj, hand, variants, {**protocol, **overrides, "solver_iterations": n},
                                           perturbations, seed)
             frames[name] = df
             phys = df[df["steps"] > 0]
@@ -86,8 +92,8 @@ def run(args) -> str:
                             "physics_per_h_core": len(phys) / cpu * 3600, "cpu_s": cpu})
             print(f"{hand_name} x {obj_name} [{name} iterations]: {len(phys)} physics, "
                   f"{records[-1]['stable']} stable, {cpu:.1f} CPU s", flush=True)
-        for rec_row, (name, _, shift) in zip(records[-len(runs):], runs):
-            against = str(configured) if shift else str(ref_n)
+        for rec_row, (name, _, shift, _) in zip(records[-len(runs):], runs):
+            against = str(configured) if shift else ref_name
             rec_row.update({"against": against, **compare(frames[name], frames[against])})
             lab = label_clusters(frames[name], min_votes=min_votes).drop_duplicates("grasp_id")
             label_rows.append({"hand": hand_name, "object": obj_name, "run": name, "clusters": len(lab),
@@ -107,8 +113,9 @@ def run(args) -> str:
         f"Commit {commit}{' (with uncommitted changes)' if dirty else ''}; machine {machine()}; load average "
         f"{os.getloadavg()[0]:.2f} at the end. Set `{args.set}` ({config_file}), {args.candidates} candidates asked "
         f"per pair, one shard each, protocol as configured ({configured} iterations) but for `solver_iterations`. "
-        f"`differ`, `to_stable`, `to_unstable`: against the {ref_n}-iteration run (the `moved 1 um` run: against the "
-        f"configured {configured}), over the executions that ran physics in both.",
+        f"`differ`, `to_stable`, `to_unstable`: against the `{ref_name}` run (the `moved 1 um` run: against the "
+        f"configured {configured}), over the executions that ran physics in both. `multibody`: the object as a "
+        "one-link multibody instead of a rigid body (`rigid_object: false`, the physics before it).",
         "",
         "## Totals",
         "",
@@ -138,6 +145,10 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--set", choices=sorted(SETS), default="study")
     ap.add_argument("--iterations", type=int, nargs="+", default=[50, 100, 200])
+    ap.add_argument("--multibody", type=int, nargs="*", default=[], help="iteration counts also run with the object "
+                    "as a one-link multibody (rigid_object: false)")
+    ap.add_argument("--reference", default=None, help="the run the others are compared with (default: the largest "
+                    "--iterations count), e.g. '200 multibody'")
     ap.add_argument("--candidates", type=int, default=15, help="candidates asked per hand x object")
     ap.add_argument("--workdir", default=str(REPO / "benchmarks/.work"), help="prepared objects are kept here")
     ap.add_argument("--out", default=str(REPO / "benchmarks/results/solver_iterations.md"))

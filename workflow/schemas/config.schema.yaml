@@ -244,6 +244,7 @@ properties:
           hold_seconds: {type: number, minimum: 0, default: 3.0, description: "Hold after the lift, s (paper 3 s)."}
           grip_scale: {type: number, exclusiveMinimum: 0, default: 1.0, description: "Multiplies the real hands' force/torque caps; never tuned to a label mix."}
           early_exit: {type: boolean, default: true, description: "Stop a trial once its outcome is settled."}
+          rigid_object: {type: boolean, default: true, description: "The object and the table as Bullet rigid bodies (maximal coordinates), not one-link multibodies: the same bodies on a cheaper solver path, outcomes within chaos of the multibody's (docs/simulation.md, \"The world\")."}
           run_on_collisions: {type: boolean, default: true, description: "A noisy trial runs on through an approach/table collision and records its final state (final_outcome) for the outcome exclusion policy; false: it stops there (the outcome policy then excludes it too)."}
           tilt_speed_deg: {type: number, exclusiveMinimum: 0, default: 90.0, description: "Mean speed of the palm's turn of a gravity tilt, deg/s (minimum-jerk path)."}
           tilt_settle_seconds: {type: number, minimum: 0, default: 0.0, description: "After the turn, this long before the hold's clock starts, s (0: the hold's settled test already waits for 0.5 s at rest)."}

@@ -498,8 +498,9 @@ def clear_travel(world: World, pre, axis, orn, distance: float, clearance: float
     if travel > 0.0:
         world.set_hand_pose(tuple(pre), orn, reset=True)
     # conservative advancement keeps the object at least `clearance` away in exact arithmetic;
-    # pybullet's distances are GJK estimates, so a last gap short of it skips nothing
-    return travel if gap_obj >= clearance - 1e-9 else 0.0
+    # pybullet's distances are GJK estimates (a few nm of noise: 2.999997 mm for 3 on a box),
+    # so a last gap more than 1 um short of it skips nothing
+    return travel if gap_obj >= clearance - 1e-6 else 0.0
 
 
 def execute(world: World, trial: Trial, lift_height: float) -> dict:

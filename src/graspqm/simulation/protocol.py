@@ -64,6 +64,9 @@ class Protocol:
     squeeze_seconds: float = 0.25       # the hold's grip force builds up before the lift
     position_gain: float = 1.0          # joint position controller gain: 1 saturates at the cap when blocked
     friction_anchor: bool = True        # pybullet friction anchors: no creep of a held object
+    rigid_object: bool = True           # the object as a Bullet rigid body, not a one-link multibody: its contacts
+                                        # take the cheaper rigid-body solver path (docs/simulation.md, "The world")
+    object_damping: float = 0.04        # linear and angular damping of a rigid object: Bullet's multibody default
     grip_scale: float = setting(1.0, positive=True)  # multiplies every joint's force/torque cap (1 = the real hand's)
     lift_height: float = 0.15           # m (paper: 15 cm for small/medium objects)
     lift_height_large: float = 0.25     # m (paper: 25 cm for large objects)

@@ -117,7 +117,8 @@ class World:
         c, pr = self.client, self.protocol
         p.resetSimulation(physicsClientId=c)
         self._engine_parameters()
-        self.plane = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c), physicsClientId=c)
+        self.plane = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c),
+                                       useMaximalCoordinates=int(pr.rigid_object), physicsClientId=c)
 
         props = self.obj_model.properties
         first = props.variants[self.variants[0]]
@@ -140,8 +141,13 @@ class World:
         self.body = p.createMultiBody(
             baseMass=float(first.mass), baseCollisionShapeIndex=shape, basePosition=(5.0, 0.0, 1.0),
             baseInertialFramePosition=tuple(self.com), baseInertialFrameOrientation=self.inertial_orn,
-            physicsClientId=c,
+            useMaximalCoordinates=int(pr.rigid_object), physicsClientId=c,
         )
+        if pr.rigid_object:
+            # a rigid body has no damping and may sleep; the multibody it replaces had 0.04 and stayed awake
+            # (without the damping a bottle on its side was still rolling after the 0.5 s settle)
+            p.changeDynamics(self.body, -1, linearDamping=pr.object_damping, angularDamping=pr.object_damping,
+                             activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING, physicsClientId=c)
         # mesh frame in the inertial frame (to go from pybullet's reported pose to the object frame)
         self.mesh_in_com = p.invertTransform(tuple(self.com), self.inertial_orn)
 
@@ -229,20 +235,28 @@ class World:
         if pose is None:
             raise InputError(None, f"stable pose {pose_id} not in the object's poses "
                              f"{[sp.id for sp in props.stable_poses]}", key="stable_pose")
-        self._clear_contacts()
-        p.restoreState(self.initial_state, physicsClientId=c)  # the same start whatever settled before
-        self._engine_parameters()
-        self.set_dynamics(variant, props.variants[variant].friction)
-        self.set_hand_pose(PARK, (0, 0, 0, 1), reset=True)
-        self.set_motors(self.park_q)  # motor targets are not part of the state either
         T = np.asarray(pose.transform, dtype=float)
         from scipy.spatial.transform import Rotation
 
         obj_pos = tuple(float(x) for x in T[:3, 3])
         obj_orn = tuple(float(x) for x in Rotation.from_matrix(T[:3, :3]).as_quat())
         com_pos, com_orn = p.multiplyTransforms(obj_pos, obj_orn, tuple(self.com), self.inertial_orn)
+        self._clear_contacts(com_orn)
+        p.restoreState(self.initial_state, physicsClientId=c)  # the same start whatever settled before
+        self._engine_parameters()
+        self.set_dynamics(variant, props.variants[variant].friction)
+        self.set_hand_pose(PARK, (0, 0, 0, 1), reset=True)
+        self.set_motors(self.park_q)  # motor targets are not part of the state either
         p.resetBasePositionAndOrientation(self.body, com_pos, com_orn, physicsClientId=c)
         p.resetBaseVelocity(self.body, (0, 0, 0), (0, 0, 0), physicsClientId=c)
+        if pr.rigid_object:  # the start of the settle treated as a trial's start (_clear_contacts)
+            start = p.saveState(physicsClientId=c)
+            self._clear_contacts(com_orn)
+            p.restoreState(start, physicsClientId=c)
+            p.removeState(start, physicsClientId=c)
+            self._engine_parameters()
+            self.set_dynamics(variant, props.variants[variant].friction)
+            self.set_motors(self.park_q)
         up0 = up_axis(com_orn)
         self.step(pr.steps(pr.settle_seconds))
         pos, orn = p.getBasePositionAndOrientation(self.body, physicsClientId=c)
@@ -270,7 +284,7 @@ class World:
     def start_trial(self, rest: Rest, variant: str, friction: float) -> None:
         """Restore the settled state and re-issue what ``restoreState`` does not restore."""
         c = self.client
-        self._clear_contacts()
+        self._clear_contacts(rest.com_orn)
         p.restoreState(rest.state, physicsClientId=c)
         self._engine_parameters()
         self.set_dynamics(variant, friction)  # the hand's friction never changes: set once at build
@@ -279,18 +293,31 @@ class World:
         self.set_hand_pose(PARK, (0, 0, 0, 1))
         self.set_motors(self.park_q)
 
-    def _clear_contacts(self) -> None:
+    def _clear_contacts(self, orn=(0, 0, 0, 1)) -> None:
         """Empty every cached contact manifold (``restoreState`` keeps the last trial's, with their impulses).
 
         The bodies are moved apart and collision detection is run once, which drops every
         contact point beyond the breaking distance; the restore then puts the bodies back.
         Without this a trial depends on the one before it (docs/simulation.md, "Between trials": bit-identical
         repeats need every trial to start from the same solver state).
+
+        A rigid object (``rigid_object``) keeps more of the last trial than its contacts: a repeat
+        differed from the 16th digit on after ``restoreState`` or a reset alone (its inertia in world
+        axes, which Bullet updates only when it steps the body, would do it). So it is parked in
+        ``orn``, the orientation the caller is about to restore, and the world is stepped once
+        instead (a step runs the same collision detection); repeats are then bit-identical
+        (``test_restore_and_reissue_give_bit_identical_trajectories``).
         """
         c = self.client
-        p.resetBasePositionAndOrientation(self.body, (0.0, 0.0, 100.0), (0, 0, 0, 1), physicsClientId=c)
+        rigid = self.protocol.rigid_object
+        p.resetBasePositionAndOrientation(self.body, (0.0, 0.0, 100.0), orn if rigid else (0, 0, 0, 1),
+                                          physicsClientId=c)
         p.resetBasePositionAndOrientation(self.hand, (100.0, 0.0, 100.0), (0, 0, 0, 1), physicsClientId=c)
-        p.performCollisionDetection(physicsClientId=c)
+        if rigid:
+            p.resetBaseVelocity(self.body, (0, 0, 0), (0, 0, 0), physicsClientId=c)
+            p.stepSimulation(physicsClientId=c)  # not a protocol step: the restore that follows undoes it
+        else:
+            p.performCollisionDetection(physicsClientId=c)
 
     def _grasp_links(self, contact_links) -> dict[int, int]:
         """Hand link index -> the link a touch on it is recorded as in the realised grasp.

@@ -204,8 +204,11 @@ def test_shard_run_twice_gives_identical_rows(box, jaw):
     assert (a["outcome"] == "stable").any()
 
 
-def test_restore_and_reissue_give_bit_identical_trajectories(box, jaw):
-    pr = Protocol.from_dict(FAST)
+@pytest.mark.parametrize("rigid", [True, False], ids=["rigid object", "multibody object"])
+def test_restore_and_reissue_give_bit_identical_trajectories(box, jaw, rigid):
+    # a rigid body keeps its last world-frame inertia through restoreState: without World's
+    # step at the restored orientation the repeat differed from the 16th digit on
+    pr = Protocol.from_dict({**FAST, "rigid_object": rigid})
     with World(box, jaw, pr, ["light", "heavy"]) as w:
         for variant in ("light", "heavy"):
             w.rest(0, variant)  # settle first: settling is the shard's, not the trial's
@@ -228,8 +231,19 @@ def test_restore_and_reissue_give_bit_identical_trajectories(box, jaw):
     assert traces[0] != traces[1]
 
 
-def test_a_trial_does_not_depend_on_the_trial_before_it(box, jaw):
-    pr = Protocol.from_dict(FAST)
+def test_settling_a_pose_again_after_trials_gives_the_same_rest(box, jaw):
+    with World(box, jaw, Protocol.from_dict(FAST), ["light", "heavy"]) as w:
+        first = w.rest(0, "heavy")
+        execute(w, trial(box, "light", **CENTRED), 0.06)
+        execute(w, trial(box, "heavy", **ONE_FINGER), 0.06)
+        w.rests.clear()
+        again = w.rest(0, "heavy")
+    assert (again.com_pos, again.com_orn) == (first.com_pos, first.com_orn)
+
+
+@pytest.mark.parametrize("rigid", [True, False], ids=["rigid object", "multibody object"])
+def test_a_trial_does_not_depend_on_the_trial_before_it(box, jaw, rigid):
+    pr = Protocol.from_dict({**FAST, "rigid_object": rigid})
 
     def final_pose(before):
         with World(box, jaw, pr, ["light", "heavy"]) as w:
@@ -572,10 +586,13 @@ def test_clear_travel_keeps_the_clearance_to_the_object_and_leaves_the_hand_wher
 
 def test_skipping_the_clear_approach_keeps_the_outcome_and_saves_steps(box, jaw):
     rows = {}
+    # the finger that lands on the box's top stops at its collision (no run-on): what the hand does
+    # on the box after it is chaotic, and its length is not the approach's
+    on_top = trial(box, height=CENTRED["height"], x=0.035)
+    on_top.run_on = False
     for clearance in (0.0, 3.0):
         with World(box, jaw, Protocol.from_dict({**FAST, "approach_clearance_mm": clearance}), ["light"]) as w:
-            rows[clearance] = (execute(w, trial(box, **CENTRED), 0.06),
-                               execute(w, trial(box, height=CENTRED["height"], x=0.035), 0.06))
+            rows[clearance] = (execute(w, trial(box, **CENTRED), 0.06), execute(w, on_top, 0.06))
     for full, skip in zip(rows[0.0], rows[3.0]):
         assert (skip["outcome"], skip["failure_mode"], skip["failure_phase"]) == \
             (full["outcome"], full["failure_mode"], full["failure_phase"])
