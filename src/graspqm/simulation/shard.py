@@ -3,9 +3,10 @@
 Candidate ``k`` goes to shard ``k mod n``. A shard builds its pybullet world once
 (table, object, hand), settles the object once per (stable pose, weight variant) and
 saves that state, then runs every trial of its candidates from a restored state
-(:mod:`.world`). Rows do not depend on which other trials ran before them, so the
-same shard run twice, or the same trial in another shard count, gives the same row
-(wall times aside).
+(:mod:`.world`). The same shard run twice gives the same rows (wall times aside), and
+rows do not depend on which other trials ran before them, so the same trial in another
+shard count gives the same row; with the rigid object (``rigid_object``) on an object of
+many convex parts, only up to chaos (docs/simulation.md, "Between trials").
 
 Draws (docs/simulation.md, "Perturbations"): a candidate is run one *round* at a time,
 round k being draw k in every feasible stable pose and weight variant; after at least
